@@ -1,0 +1,123 @@
+"""Bouc-Wen hysteresis model (seed 000, Ahmad et al., IEEE Access 2021, eq 2).
+
+.. math::
+
+    \\dot x_h = \\Gamma \\dot v - \\Phi |\\dot v| x_h - \\Psi \\dot v |x_h|, \\qquad
+    v_p = G_h v - x_h
+
+where ``v`` is the voltage applied to the piezo (V), ``x_h`` the hysteretic state (V) and
+``v_p`` the equivalent "hysteresis-free" voltage that drives the linear piezo dynamics.
+The model is rate-independent: dividing by :math:`\\dot v`,
+:math:`dx_h/dv = \\Gamma - \\Phi\\,\\mathrm{sgn}(\\dot v)\\,x_h - \\Psi |x_h|`, so the output
+depends on the path of ``v`` only, not on its timing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezokit import _validate as V
+from piezokit.hysteresis import _bouc_wen_kernel as _k
+
+
+@dataclass(frozen=True)
+class BoucWenParams:
+    """Parameters of the Bouc-Wen model of seed 000 eq 2.
+
+    Attributes
+    ----------
+    gamma : float
+        Γ, dimensionless; scales the hysteretic state's growth with the input.
+    phi : float
+        Φ, 1/V; governs the loop shape (Φ + Ψ > 0 is required for a bounded state; see
+        :meth:`bound`).
+    psi : float
+        Ψ, 1/V; governs the loop shape.
+    gain : float
+        G_h, dimensionless piezoelectric coefficient (> 0).
+    """
+
+    gamma: float = 0.7091
+    phi: float = 2.0476
+    psi: float = 0.1949
+    gain: float = 1.143
+
+    def __post_init__(self) -> None:
+        V.real("gamma", self.gamma)
+        V.real("psi", self.psi)
+        phi = V.real("phi", self.phi)
+        V.positive("gain", self.gain)
+        if phi + self.psi <= 0:
+            raise V.ParameterError(
+                f"phi, psi: the Bouc-Wen state is bounded only for phi + psi > 0, "
+                f"got phi={phi}, psi={self.psi}"
+            )
+
+    @classmethod
+    def seed000(cls) -> "BoucWenParams":
+        """The set identified in seed 000 §IV-B (40 V, 10 Hz sine on a P-752.21 stage)."""
+        return cls(gamma=0.7091, phi=2.0476, psi=0.1949, gain=1.143)
+
+    def bound(self) -> float:
+        """Bound of |x_h| for any input, starting from |x_h(0)| <= bound: |Γ| / (Φ + Ψ).
+
+        On the loading branch (v̇ > 0, x_h > 0) dx_h/dv = Γ − (Φ+Ψ) x_h, on the unloading branch
+        (v̇ < 0, x_h < 0) dx_h/dv = Γ + (Φ+Ψ) x_h; in the two mixed quadrants x_h moves towards
+        zero. So x_h saturates at ±Γ/(Φ+Ψ).
+        """
+        return abs(self.gamma) / (self.phi + self.psi)
+
+    def pack(self) -> np.ndarray:
+        """Flat float64 parameter vector ``[Γ, Φ, Ψ, G_h]`` used by the kernels."""
+        return np.array([self.gamma, self.phi, self.psi, self.gain], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class BoucWenResponse:
+    """Open-loop response of a Bouc-Wen model.
+
+    Attributes
+    ----------
+    input : ndarray
+        Input voltage v (V).
+    output : ndarray
+        Output G_h·v − x_h (V).
+    state : ndarray
+        Hysteretic state x_h at the last sample (shape (1,)).
+    """
+
+    input: np.ndarray
+    output: np.ndarray
+    state: np.ndarray
+
+
+def simulate(params: BoucWenParams, v, state0=None, substeps: int = 1) -> BoucWenResponse:
+    """Response of the Bouc-Wen model to the input samples ``v``.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Model parameters.
+    v : array_like, shape (n,)
+        Input voltage samples (V). Only their sequence matters (rate independence).
+    state0 : array_like, shape (1,), optional
+        Initial hysteretic state x_h (V); zero by default.
+    substeps : int
+        Fixed RK4 sub-steps between two samples (>= 1).
+
+    Returns
+    -------
+    BoucWenResponse
+    """
+    if not isinstance(params, BoucWenParams):
+        raise V.ParameterError(f"params: expected BoucWenParams, got {type(params).__name__}")
+    v = V.finite_array("v", v)
+    nsub = V.integer("substeps", substeps, minimum=1)
+    x0 = np.zeros(1) if state0 is None else V.finite_array("state0", state0)
+    if x0.shape != (1,):
+        raise V.ParameterError(f"state0: expected shape (1,), got {x0.shape}")
+    out = np.empty_like(v)
+    xf = _k.simulate_kernel(params.pack(), np.zeros(1, dtype=np.int64), v, x0, nsub, out)
+    return BoucWenResponse(input=v, output=out, state=xf)
