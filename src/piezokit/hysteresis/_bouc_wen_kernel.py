@@ -90,3 +90,79 @@ def simulate_kernel(fp, ip, v, x0, nsub, out):
         rk4_advance(fp, ip, x, v[i - 1], v[i], 1.0, nsub, k1, k2, k3, k4, xt)
         out[i] = output(fp, ip, x, v[i])
     return x
+
+
+# --------------------------------------------------------------------------- eq 16 compensator
+# Engine contract (discrete operator): compensator_step(fp, ip, state, u, dt) -> float with
+# fp = [Gamma, Phi, Psi, G_h], ip = [nsub], state = [x_h, v_prev] (the internal Bouc-Wen copy
+# and the compensator's previous output).
+
+@njit(cache=True)
+def _plant_residual(fp, ip, x, v0, v, ub, xt, k1, k2, k3, k4, xs):
+    xt[0] = x[0]
+    rk4_advance(fp, ip, xt, v0, v, 1.0, ip[0], k1, k2, k3, k4, xs)
+    return fp[3] * v - xt[0] - ub
+
+
+@njit(cache=True)
+def compensator_step(fp, ip, state, u, dt):
+    """Seed 000 eq 16: v = (x_h + u_b) / G_h, with x_h the Bouc-Wen state driven by v itself.
+
+    The loop is algebraic (x_h depends on the new v through the RK4 step from v_prev), so v is
+    the root of g(v) = G_h v - x_h(v) - u_b, found by Illinois false position inside the
+    bracket [(u_b - B)/G_h, (u_b + B)/G_h], B >= max |x_h| (the Bouc-Wen bound). In series
+    with the same Bouc-Wen model and the same RK4 sub-steps, the plant output G_h v - x_h then
+    equals u_b to the solver tolerance.
+    """
+    ub = u
+    gh = fp[3]
+    x = state[0:1]
+    v0 = state[1]
+    xt = np.empty(1)
+    k1 = np.empty(1)
+    k2 = np.empty(1)
+    k3 = np.empty(1)
+    k4 = np.empty(1)
+    xs = np.empty(1)
+    bound = abs(fp[0]) / (fp[1] + fp[2])
+    big = max(bound, abs(x[0])) * 1.001 + 1e-9
+    lo = (ub - big) / gh
+    hi = (ub + big) / gh
+    glo = _plant_residual(fp, ip, x, v0, lo, ub, xt, k1, k2, k3, k4, xs)
+    ghi = _plant_residual(fp, ip, x, v0, hi, ub, xt, k1, k2, k3, k4, xs)
+    for _ in range(60):  # widen if the bracket does not hold (never for a consistent state)
+        if glo <= 0.0 and ghi >= 0.0:
+            break
+        big *= 2.0
+        lo = (ub - big) / gh
+        hi = (ub + big) / gh
+        glo = _plant_residual(fp, ip, x, v0, lo, ub, xt, k1, k2, k3, k4, xs)
+        ghi = _plant_residual(fp, ip, x, v0, hi, ub, xt, k1, k2, k3, k4, xs)
+    tol = 1e-13 * (1.0 + abs(ub))
+    v = 0.5 * (lo + hi)
+    side = 0
+    for _ in range(200):
+        v = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
+        gv = _plant_residual(fp, ip, x, v0, v, ub, xt, k1, k2, k3, k4, xs)
+        if abs(gv) <= tol or hi - lo <= 1e-15 * (1.0 + abs(v)):
+            break
+        if gv < 0.0:
+            lo, glo = v, gv
+            if side == -1:
+                ghi *= 0.5
+            side = -1
+        else:
+            hi, ghi = v, gv
+            if side == 1:
+                glo *= 0.5
+            side = 1
+    _plant_residual(fp, ip, x, v0, v, ub, xt, k1, k2, k3, k4, xs)
+    state[0] = xt[0]
+    state[1] = v
+    return v
+
+
+@njit(cache=True)
+def compensator_simulate(fp, ip, state, ub, out):
+    for i in range(ub.shape[0]):
+        out[i] = compensator_step(fp, ip, state, ub[i], 1.0)

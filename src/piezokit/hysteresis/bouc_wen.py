@@ -73,6 +73,10 @@ class BoucWenParams:
         """Flat float64 parameter vector ``[Γ, Φ, Ψ, G_h]`` used by the kernels."""
         return np.array([self.gamma, self.phi, self.psi, self.gain], dtype=np.float64)
 
+    def to_dict(self) -> dict:
+        """JSON-ready description (``kind`` = ``"bouc_wen"``)."""
+        return {"kind": "bouc_wen", "gamma": self.gamma, "phi": self.phi, "psi": self.psi, "gain": self.gain}
+
 
 @dataclass(frozen=True)
 class BoucWenResponse:
@@ -121,3 +125,78 @@ def simulate(params: BoucWenParams, v, state0=None, substeps: int = 1) -> BoucWe
     out = np.empty_like(v)
     xf = _k.simulate_kernel(params.pack(), np.zeros(1, dtype=np.int64), v, x0, nsub, out)
     return BoucWenResponse(input=v, output=out, state=xf)
+
+
+@dataclass(frozen=True)
+class BoucWenCompensator:
+    """Feedforward compensator of seed 000 eq 16, which needs no inverse model.
+
+    .. math::  v(t) = \\frac{1}{G_h}\\big(x_h(t) + u_b(t)\\big)
+
+    where u_b is the compensator's input (the desired hysteresis-free voltage, V), v its output
+    (the voltage applied to the piezo, V) and x_h the Bouc-Wen state of eq 2 driven by v. Put
+    in series with a Bouc-Wen plant of the same parameters, the plant output G_h v - x_h equals
+    u_b. The loop v -> x_h -> v is algebraic in discrete time; each sample solves it as a
+    scalar root (see :func:`._bouc_wen_kernel.compensator_step`). Only the inverse of G_h,
+    which is strictly positive, is required, as the seed stresses.
+
+    Attributes
+    ----------
+    params : BoucWenParams
+        The identified plant model (seed 000 §IV-B set by default).
+    substeps : int
+        Minimum RK4 sub-steps per sample of the internal model (match the plant's).
+    """
+
+    params: BoucWenParams = BoucWenParams()
+    substeps: int = 1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.params, BoucWenParams):
+            raise V.ParameterError(f"params: expected BoucWenParams, got {type(self.params).__name__}")
+        V.integer("substeps", self.substeps, minimum=1)
+
+    def engine_spec(self, u0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(fp, ip, state0)`` for :func:`._bouc_wen_kernel.compensator_step`.
+
+        State ``[x_h, v_prev]``: zero hysteretic state and v_prev = u0 / G_h (the output that
+        reproduces ``u0`` from a zero state).
+        """
+        u0 = V.real("u0", u0)
+        ip = np.array([self.substeps], dtype=np.int64)
+        return self.params.pack(), ip, np.array([0.0, u0 / self.params.gain])
+
+    def to_dict(self) -> dict:
+        d = self.params.to_dict()
+        d.update(kind="bouc_wen_compensator", substeps=self.substeps)
+        return d
+
+
+def compensate(compensator: BoucWenCompensator, ub, state0=None):
+    """Run the seed 000 eq 16 compensator over the desired voltages ``ub``.
+
+    Parameters
+    ----------
+    compensator : BoucWenCompensator
+    ub : array_like, shape (n,)
+        Desired hysteresis-free voltage u_b (V).
+    state0 : array_like, shape (2,), optional
+        ``[x_h, v_prev]``; by default ``compensator.engine_spec(ub[0])[2]``.
+
+    Returns
+    -------
+    OperatorResponse
+        ``output`` is the voltage v to apply to the piezo (V).
+    """
+    from piezokit.hysteresis.response import OperatorResponse
+
+    if not isinstance(compensator, BoucWenCompensator):
+        raise V.ParameterError(f"compensator: expected BoucWenCompensator, got {type(compensator).__name__}")
+    ub = V.finite_array("ub", ub)
+    fp, ip, s0 = compensator.engine_spec(float(ub[0]))
+    state = s0 if state0 is None else V.finite_array("state0", state0).copy()
+    if state.shape != (2,):
+        raise V.ParameterError(f"state0: expected shape (2,), got {state.shape}")
+    out = np.empty_like(ub)
+    _k.compensator_simulate(fp, ip, state, ub, out)
+    return OperatorResponse(input=ub, output=out, state=state)
