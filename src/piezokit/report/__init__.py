@@ -1,1 +1,1 @@
-"""piezokit.report"""
+"""Figures and HTML reports of runs and case studies."""

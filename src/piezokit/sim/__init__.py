@@ -1,1 +1,19 @@
-"""piezokit.sim"""
+"""Compiled, fixed-step, multi-rate closed-loop simulation.
+
+Build a :class:`Diagram` from blocks, wire typed ports, :meth:`Diagram.build` it, then
+``simulate``. See ``docs/architecture.md`` for how the loop is compiled.
+"""
+
+from piezokit.sim.blocks import (
+    LTI, BoucWen, DeadZone, Delay, Gain, Quantizer, Saturation, Sine, Source, Step, Sum,
+    Tunneling, WhiteNoise,
+)
+from piezokit.sim.compile import CompiledDiagram
+from piezokit.sim.diagram import Diagram, zoh
+from piezokit.sim.result import SimulationResult, SimulationState
+
+__all__ = [
+    "LTI", "BoucWen", "CompiledDiagram", "DeadZone", "Delay", "Diagram", "Gain", "Quantizer",
+    "Saturation", "SimulationResult", "SimulationState", "Sine", "Source", "Step", "Sum",
+    "Tunneling", "WhiteNoise", "zoh",
+]

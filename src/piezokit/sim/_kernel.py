@@ -1,0 +1,195 @@
+"""The compiled closed loop: one numba kernel over the closed set of block kinds.
+
+Private and pure: every argument is a flat array built by :mod:`piezokit.sim.compile`; the
+kernel allocates nothing per step and calls no Python. One step k (time k·dt) has two phases:
+
+1. outputs, in topological order: each unit reads its inputs from the signal vector ``sig``
+   and writes its outputs there (operator-like blocks also advance their memory here, and
+   sampled systems sample and update at their sample instants);
+2. state updates of the units that have them at the plant step (linear systems, delays),
+   with the inputs of step k held over [k dt, (k+1) dt) (ZOH).
+
+Layout of a linear unit in ``fp`` (n states, m inputs, p outputs), stored transposed so that the
+inner loops run over contiguous memory: ``A^T`` (n×n), ``B^T`` (m×n), ``C^T`` (n×p), ``D^T`` (m×p).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from piezokit.hysteresis import _bouc_wen_kernel as _bw
+from piezokit.sim import kinds as K
+
+_SOURCE = K.SOURCE
+_LTI = K.LTI
+_LTI_SAMPLED = K.LTI_SAMPLED
+_SATURATION = K.SATURATION
+_DEAD_ZONE = K.DEAD_ZONE
+_QUANTIZER = K.QUANTIZER
+_TUNNELING = K.TUNNELING
+_DELAY = K.DELAY
+_BOUC_WEN = K.BOUC_WEN
+
+
+@njit(cache=True)
+def _lti_output(fp, fo, n, m, p, x, xo, u, sig, so):
+    """sig[so:so+p] = C x + D u."""
+    c0 = fo + n * n + m * n
+    d0 = c0 + n * p
+    for i in range(p):
+        sig[so + i] = 0.0
+    for j in range(n):
+        xj = x[xo + j]
+        base = c0 + j * p
+        for i in range(p):
+            sig[so + i] += fp[base + i] * xj
+    for j in range(m):
+        uj = u[j]
+        base = d0 + j * p
+        for i in range(p):
+            sig[so + i] += fp[base + i] * uj
+
+
+@njit(cache=True)
+def _lti_update(fp, fo, n, m, x, xo, u, xn):
+    """x[xo:xo+n] = A x + B u (xn is scratch of size >= n)."""
+    b0 = fo + n * n
+    for i in range(n):
+        xn[i] = 0.0
+    for j in range(n):
+        xj = x[xo + j]
+        base = fo + j * n
+        for i in range(n):
+            xn[i] += fp[base + i] * xj
+    for j in range(m):
+        uj = u[j]
+        base = b0 + j * n
+        for i in range(n):
+            xn[i] += fp[base + i] * uj
+    for i in range(n):
+        x[xo + i] = xn[i]
+
+
+@njit(cache=True)
+def _gather(in_idx, io, ni, sig, u):
+    for j in range(ni):
+        u[j] = sig[in_idx[io + j]]
+
+
+@njit(cache=True)
+def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
+        fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
+        sig, probe_idx, log_every, log, scratch_u, scratch_x):
+    """Run steps k0 <= k < k1. Returns (status, step, unit): status 0 ok, 1 non-finite output.
+
+    Logged rows: every step with k % log_every == 0 writes ``log[k // log_every - row0]``
+    where row0 = ceil(k0 / log_every) is implied by the caller's slicing (log is the slice).
+    """
+    nu = order.shape[0]
+    npr = probe_idx.shape[0]
+    k1s = np.empty(8)
+    k2s = np.empty(8)
+    k3s = np.empty(8)
+    k4s = np.empty(8)
+    xts = np.empty(8)
+    row = 0
+    for k in range(k0, k1):
+        # ---- phase 1: outputs in topological order
+        for q in range(nu):
+            b = order[q]
+            kd = kind[b]
+            so = out_off[b]
+            no = out_len[b]
+            io = in_off[b]
+            ni = in_len[b]
+            fo = fp_off[b]
+            po = ip_off[b]
+            xo = x_off[b]
+            if kd == _SOURCE:
+                base = src_off[b] + (k - k0) * no
+                for i in range(no):
+                    sig[so + i] = src_data[base + i]
+            elif kd == _LTI:
+                n = ip[po]
+                m = ip[po + 1]
+                _gather(in_idx, io, ni, sig, scratch_u)
+                _lti_output(fp, fo, n, m, no, x, xo, scratch_u, sig, so)
+            elif kd == _LTI_SAMPLED:
+                if k % period[b] == 0:
+                    n = ip[po]
+                    m = ip[po + 1]
+                    _gather(in_idx, io, ni, sig, scratch_u)
+                    _lti_output(fp, fo, n, m, no, x, xo, scratch_u, sig, so)
+                    _lti_update(fp, fo, n, m, x, xo, scratch_u, scratch_x)
+            elif kd == _SATURATION:
+                lo = fp[fo]
+                hi = fp[fo + 1]
+                for i in range(no):
+                    v = sig[in_idx[io + i]]
+                    sig[so + i] = lo if v < lo else (hi if v > hi else v)
+            elif kd == _DEAD_ZONE:
+                lo = fp[fo]
+                hi = fp[fo + 1]
+                for i in range(no):
+                    v = sig[in_idx[io + i]]
+                    sig[so + i] = v - hi if v > hi else (v - lo if v < lo else 0.0)
+            elif kd == _QUANTIZER:
+                qs = fp[fo]
+                for i in range(no):
+                    sig[so + i] = qs * math.floor(sig[in_idx[io + i]] / qs + 0.5)
+            elif kd == _TUNNELING:
+                d = sig[in_idx[io]]
+                if d > fp[fo + 2]:
+                    sig[so] = 0.0
+                else:
+                    if d < 0.0:
+                        d = 0.0
+                    sig[so] = fp[fo] * math.exp(-fp[fo + 1] * d)
+            elif kd == _DELAY:
+                nd = ip[po]
+                pos = int(x[xo])
+                for i in range(no):
+                    sig[so + i] = x[xo + 1 + pos * no + i]
+            elif kd == _BOUC_WEN:
+                v = sig[in_idx[io]]
+                xs = x[xo:xo + 1]
+                _bw.rk4_advance(fp[fo:fo + 4], ip[po:po + 1], xs, x[xo + 1], v, dt, ip[po],
+                                k1s[:1], k2s[:1], k3s[:1], k4s[:1], xts[:1])
+                x[xo + 1] = v
+                sig[so] = _bw.output(fp[fo:fo + 4], ip[po:po + 1], xs, v)
+            # divergence check of this unit's outputs
+            for i in range(no):
+                if not math.isfinite(sig[so + i]):
+                    return 1, k, b
+        # ---- logging
+        if k % log_every == 0:
+            for i in range(npr):
+                log[row, i] = sig[probe_idx[i]]
+            row += 1
+        # ---- phase 2: state updates at the plant step
+        for q in range(nu):
+            b = order[q]
+            kd = kind[b]
+            if kd == _LTI:
+                po = ip_off[b]
+                n = ip[po]
+                if n > 0:
+                    m = ip[po + 1]
+                    _gather(in_idx, in_off[b], in_len[b], sig, scratch_u)
+                    _lti_update(fp, fp_off[b], n, m, x, x_off[b], scratch_u, scratch_x)
+            elif kd == _DELAY:
+                xo = x_off[b]
+                no = out_len[b]
+                nd = ip[ip_off[b]]
+                pos = int(x[xo])
+                io = in_off[b]
+                for i in range(no):
+                    x[xo + 1 + pos * no + i] = sig[in_idx[io + i]]
+                pos += 1
+                if pos == nd:
+                    pos = 0
+                x[xo] = pos
+    return 0, k1, -1

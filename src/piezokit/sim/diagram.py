@@ -1,0 +1,285 @@
+"""Block diagrams: add blocks, wire typed ports, probe signals, build.
+
+>>> from piezokit import sim
+>>> d = sim.Diagram(dt=1e-6)
+>>> r = d.add(sim.Step(1.0, "r"))
+>>> e = d.add(sim.Sum("+-", "e"))
+>>> ...
+>>> d.connect(r.output, e.inputs[0])
+>>> model = d.build()          # checks, merges linear parts, packs for the kernel
+>>> res = model.simulate(0.05)
+
+:meth:`Diagram.build` checks the diagram (unconnected inputs, width mismatches, algebraic
+loops), merges every connected group of continuous linear blocks into one system discretized
+exactly by ZOH at the plant step, orders the units so that each output is computed after the
+outputs it depends on, and returns a :class:`~piezokit.sim.compile.CompiledDiagram`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from piezokit import _validate as V
+from piezokit.errors import DiagramError
+from piezokit.sim import kinds
+from piezokit.sim.blocks import (
+    LTI, Block, LinearBlock, NonlinearBlock, Packed, SourceBlock,
+)
+from piezokit.sim.ports import InputPort, OutputPort
+
+
+@dataclass(frozen=True)
+class Probe:
+    """A logged signal: ``name`` and ``unit`` in results, the output elements it reads."""
+
+    name: str
+    unit: str
+    port: OutputPort
+
+
+class Diagram:
+    """A block diagram to be simulated at the fixed plant step ``dt`` (s).
+
+    Parameters
+    ----------
+    dt : float
+        Plant step (s, > 0). Continuous linear parts are discretized exactly (ZOH) at this
+        step, nonlinear states are integrated over it, sampled systems run at whole multiples.
+    """
+
+    def __init__(self, dt: float) -> None:
+        self.dt = V.positive("dt", dt)
+        self._blocks: dict[str, Block] = {}
+        # (block name, input port index, element) -> (OutputPort, element)
+        self._wires: dict[tuple[str, int, int], tuple[OutputPort, int]] = {}
+        self._probes: list[Probe] = []
+
+    @property
+    def blocks(self) -> tuple[Block, ...]:
+        """The blocks, in the order they were added."""
+        return tuple(self._blocks.values())
+
+    def add(self, *blocks: Block):
+        """Add one or more blocks; returns the block (or the tuple of blocks)."""
+        for b in blocks:
+            if not isinstance(b, Block):
+                raise DiagramError(f"add: expected a Block, got {type(b).__name__}")
+            if b.name in self._blocks:
+                raise DiagramError(f"add: a block named {b.name!r} is already in the diagram")
+            self._blocks[b.name] = b
+        return blocks[0] if len(blocks) == 1 else blocks
+
+    def _check_member(self, port, what: str) -> None:
+        if self._blocks.get(port.block.name) is not port.block:
+            raise DiagramError(f"connect: {what} {port} belongs to a block not added to this diagram")
+
+    def connect(self, src: OutputPort, dst: InputPort) -> None:
+        """Wire output ``src`` to input ``dst`` (same number of elements)."""
+        if not isinstance(src, OutputPort):
+            raise DiagramError(f"connect: source must be an output port, got {type(src).__name__} {src}")
+        if not isinstance(dst, InputPort):
+            raise DiagramError(f"connect: destination must be an input port, got {type(dst).__name__} {dst}")
+        self._check_member(src, "source")
+        self._check_member(dst, "destination")
+        if len(src) != len(dst):
+            raise DiagramError(f"connect: width mismatch, {src} has {len(src)} elements and {dst} has {len(dst)}")
+        for se, de in zip(src.indices, dst.indices):
+            key = (dst.block.name, dst.index, de)
+            if key in self._wires:
+                prev = self._wires[key]
+                raise DiagramError(f"connect: {dst.block.name}.{dst.label}[{de}] is already driven by "
+                                   f"{prev[0].block.name}.{prev[0].label}[{prev[1]}]")
+            self._wires[key] = (src, se)
+
+    def probe(self, port: OutputPort, name: str | None = None, unit: str | None = None) -> None:
+        """Log the signal(s) of ``port`` under ``name`` (default: the port's text)."""
+        if not isinstance(port, OutputPort):
+            raise DiagramError(f"probe: expected an output port, got {type(port).__name__}")
+        self._check_member(port, "probe")
+        nm = name or str(port).replace(".y", "")
+        if any(p.name == nm for p in self._probes):
+            raise DiagramError(f"probe: a probe named {nm!r} exists already")
+        self._probes.append(Probe(nm, port.block.unit if unit is None else unit, port))
+
+    # ------------------------------------------------------------------ build
+    def build(self):
+        """Check, merge and order the diagram; return a :class:`CompiledDiagram`."""
+        from piezokit.sim.compile import CompiledDiagram, Unit
+
+        blocks = list(self._blocks.values())
+        if not blocks:
+            raise DiagramError("build: the diagram has no blocks")
+        for b in blocks:
+            for p in b.inputs:
+                for e in range(p.width):
+                    if (b.name, p.index, e) not in self._wires:
+                        el = f"[{e}]" if p.width > 1 else ""
+                        raise DiagramError(f"build: input {b.name}.{p.label}{el} is not connected")
+        probes = self._probes or [Probe(str(p).replace(".y", ""), b.unit, p)
+                                  for b in blocks for p in b.outputs]
+
+        def merged(b: Block) -> bool:
+            return isinstance(b, LinearBlock) and not (isinstance(b, LTI) and b.is_sampled)
+
+        # union-find of linear continuous blocks wired to each other
+        parent = {b.name: b.name for b in blocks}
+
+        def find(a):
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+
+        for (dname, _, _), (src, _) in self._wires.items():
+            if merged(self._blocks[dname]) and merged(src.block):
+                parent[find(dname)] = find(src.block.name)
+
+        # which output elements are read from outside their unit (or probed)
+        def unit_of(name):
+            return find(name) if merged(self._blocks[name]) else name
+
+        needed: set[tuple[str, int, int]] = set()
+        for (dname, _, _), (src, se) in self._wires.items():
+            if unit_of(dname) != unit_of(src.block.name) or not merged(src.block):
+                needed.add((src.block.name, src.index, se))
+        for pr in probes:
+            for e in pr.port.indices:
+                needed.add((pr.port.block.name, pr.port.index, e))
+
+        units: list[Unit] = []
+        groups: dict[str, list[Block]] = {}
+        for b in blocks:
+            if merged(b):
+                groups.setdefault(find(b.name), []).append(b)
+            else:
+                units.append(_single_unit(b, self.dt, self._wires))
+        for members in groups.values():
+            units.append(_merge_linear(members, self._wires, needed, self.dt))
+        return CompiledDiagram.from_units(self.dt, units, probes)
+
+
+def _src_of(wires, b: Block):
+    """Driving (block, port, element) of every input element of ``b``, in order."""
+    out = []
+    for p in b.inputs:
+        for e in range(p.width):
+            src, se = wires[(b.name, p.index, e)]
+            out.append((src.block.name, src.index, se))
+    return out
+
+
+def _all_outputs(b: Block):
+    return [(b.name, p.index, e) for p in b.outputs for e in range(p.width)]
+
+
+def _single_unit(b: Block, dt: float, wires):
+    from piezokit.sim.compile import Unit
+
+    if isinstance(b, SourceBlock):
+        pk = Packed(kinds.SOURCE, np.zeros(0), np.zeros(0, np.int64), np.zeros(0), False)
+    elif isinstance(b, LTI):  # sampled
+        ts = b.sample_period
+        n_per = round(ts / dt)
+        if n_per < 1 or abs(n_per * dt - ts) > 1e-9 * ts:
+            raise DiagramError(f"build: {b.name} has sample period {ts} s, which is not a whole "
+                               f"multiple of the plant step dt = {dt} s")
+        a, bb, c, d = b.matrices()
+        pk = Packed(kinds.LTI_SAMPLED, _pack_lti(a, bb, c, d),
+                    np.array([a.shape[0], bb.shape[1], c.shape[0]], np.int64),
+                    np.zeros(a.shape[0]), bool(np.any(d != 0)), n_per)
+    elif isinstance(b, NonlinearBlock):
+        pk = b.pack(dt)
+    else:  # pragma: no cover - every Block subclass is one of the above
+        raise DiagramError(f"build: {b.name}: unsupported block type {type(b).__name__}")
+    ft = np.full((b.n_out, b.n_in), pk.feedthrough, dtype=bool)
+    return Unit(name=b.name, members=(b.name,), packed=pk, inputs=_src_of(wires, b),
+                outputs=_all_outputs(b), feedthrough=ft, block=b)
+
+
+def _pack_lti(a, b, c, d) -> np.ndarray:
+    """Flat transposed layout read by the kernel: A^T, B^T, C^T, D^T (row-major)."""
+    return np.concatenate([np.ascontiguousarray(m.T).ravel() for m in (a, b, c, d)]).astype(np.float64)
+
+
+def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization: Ad = e^{A dt}, Bd = ∫_0^dt e^{A s} ds B."""
+    n, m = b.shape
+    if n == 0:
+        return a.copy(), b.copy()
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a * dt
+    big[:n, n:] = b * dt
+    e = scipy.linalg.expm(big)
+    return e[:n, :n], e[:n, n:]
+
+
+def _merge_linear(members, wires, needed, dt):
+    """Merge wired continuous linear blocks into one ZOH-discretized unit.
+
+    With stacked member matrices (A, B, C, D), member inputs u = M y + E w (y: member outputs,
+    w: external inputs), the outputs solve (I − D M) y = C x + D E w, so
+
+        y = L C x + L D E w,  L = (I − D M)^{-1}
+        ẋ = (A + B M L C) x + (B M L D E + B E) w.
+    """
+    from piezokit.sim.compile import Unit
+
+    mats = [b.matrices() for b in members]
+    a = scipy.linalg.block_diag(*[m[0] for m in mats]) if mats else np.zeros((0, 0))
+    bm = scipy.linalg.block_diag(*[m[1] for m in mats])
+    c = scipy.linalg.block_diag(*[m[2] for m in mats])
+    d = scipy.linalg.block_diag(*[m[3] for m in mats])
+    nx = sum(m[0].shape[0] for m in mats)
+    a = a.reshape(nx, nx)
+    bm = bm.reshape(nx, -1)
+    c = c.reshape(-1, nx)
+    y_keys = [k for b in members for k in _all_outputs(b)]
+    y_index = {k: i for i, k in enumerate(y_keys)}
+    u_src = [s for b in members for s in _src_of(wires, b)]
+    nu, ny = len(u_src), len(y_keys)
+    d = d.reshape(ny, nu)
+    ext: list[tuple[str, int, int]] = []
+    ext_index: dict[tuple[str, int, int], int] = {}
+    mm = np.zeros((nu, ny))
+    for i, s in enumerate(u_src):
+        if s in y_index:
+            mm[i, y_index[s]] = 1.0
+        elif s not in ext_index:
+            ext_index[s] = len(ext)
+            ext.append(s)
+    ee = np.zeros((nu, len(ext)))
+    for i, s in enumerate(u_src):
+        if s not in y_index:
+            ee[i, ext_index[s]] = 1.0
+    i_dm = np.eye(ny) - d @ mm
+    names = ", ".join(b.name for b in members)
+    if ny and np.linalg.cond(i_dm) > 1e12:
+        raise DiagramError(f"build: algebraic loop through linear blocks {names} is singular "
+                           "(I - D M is not invertible)")
+    ell = np.linalg.solve(i_dm, np.eye(ny)) if ny else np.zeros((0, 0))
+    cg = ell @ c
+    dg = ell @ d @ ee
+    ag = a + bm @ mm @ cg
+    bg = bm @ mm @ dg + bm @ ee
+    # structural feedthrough (boolean closure), so that round-off never invents a dependency
+    dpat = d != 0
+    reach = dpat @ (ee != 0)
+    step = dpat @ (mm != 0)
+    cur = reach.copy()
+    for _ in range(ny):
+        nxt = cur | (step @ cur)
+        if (nxt == cur).all():
+            break
+        cur = nxt
+    keep = [i for i, k in enumerate(y_keys) if k in needed]
+    ad, bd = zoh(ag, bg, dt)
+    cg, dg, ft = cg[keep], dg[keep], cur[keep]
+    pk = Packed(kinds.LTI, _pack_lti(ad, bd, cg, dg),
+                np.array([nx, len(ext), len(keep)], np.int64), np.zeros(nx), bool(ft.any()))
+    label = members[0].name if len(members) == 1 else "+".join(b.name for b in members)
+    return Unit(name=label, members=tuple(b.name for b in members), packed=pk, inputs=ext,
+                outputs=[y_keys[i] for i in keep], feedthrough=ft,
+                continuous=(ag, bg, cg, dg))
