@@ -1,0 +1,356 @@
+"""Identification of PI, MPI, Bouc-Wen and creep models from measured input/output records.
+
+Every routine validates the data (one-line :class:`~piezokit.errors.DataError` for NaN/inf,
+mismatched lengths, constant input, fewer samples than parameters), fits, and returns a
+:class:`~piezokit.ident.hyst_common.FitResult` with RMS / max error in % of the output's
+peak-to-peak and the measured hysteresis ratio h/H.
+
+``skip`` excludes the first samples from the cost while still simulating them, so the
+operator memory at the first retained sample is the one the record built (seed 004 §3.1
+discards the first loop for that reason).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import least_squares, lsq_linear
+
+from piezokit import _validate as V
+from piezokit.errors import DataError, IdentificationError
+from piezokit.hysteresis import _bouc_wen_kernel as _bw
+from piezokit.hysteresis.bouc_wen import BoucWenParams
+from piezokit.hysteresis.creep import CreepParams, LogCreepParams, lag_outputs
+from piezokit.hysteresis.modified_pi import MPIParams
+from piezokit.hysteresis.prandtl_ishlinskii import PIParams, play_outputs
+from piezokit.ident.hyst_common import FitResult, check_pair, check_skip, make_result
+
+_EPS_W = 1e-9  # lower bound on the first play weight and the dead-zone slopes (invertibility)
+
+
+def spread_thresholds(u, n: int) -> np.ndarray:
+    """Play thresholds r_j = (j - 1)/n · ptp(u)/2, j = 1..n, spread over the input range.
+
+    A play of threshold r moves only once the input has reversed by 2r, so thresholds up to
+    half the peak-to-peak cover every reversal the record contains.
+    """
+    n = V.integer("n", n, minimum=1)
+    return np.arange(n) * (np.ptp(u) / 2.0) / n
+
+
+def fit_pi(u, y, n: int = 15, thresholds=None, skip: int = 0, invertible: bool = True) -> FitResult:
+    """Fit a classical PI model (seed 001 eq 1) by constrained linear least squares.
+
+    Minimises || P w + y_0 - y ||² over the weights w and an output offset y_0, where
+    P[i, j] = F_{r_j}[u](t_i) are the play outputs from zero memory. With
+    ``invertible=True`` the weights are bounded w_1 >= 1e-9 and w_j >= 0 (j >= 2), which makes
+    every cumulative weight positive, so the inverse of seed 001 eq 2-3 exists; otherwise
+    they are free.
+
+    Parameters
+    ----------
+    u, y : array_like, shape (N,)
+        Input (e.g. V) and measured output (e.g. µm).
+    n : int
+        Number of play operators (seed 001 uses 15).
+    thresholds : array_like, optional
+        Thresholds; by default :func:`spread_thresholds`.
+    skip : int
+        Leading samples simulated but left out of the cost.
+    invertible : bool
+        Enforce the invertibility constraints.
+
+    Returns
+    -------
+    FitResult
+        ``model`` is a :class:`~piezokit.hysteresis.PIParams`.
+    """
+    t0 = time.perf_counter()
+    u, y = check_pair(u, y, (n if thresholds is None else len(thresholds)) + 1)
+    r = spread_thresholds(u, n) if thresholds is None else np.asarray(thresholds, dtype=np.float64)
+    if r[0] != 0.0 and invertible:
+        raise DataError("thresholds: the first threshold must be 0 for an invertible PI fit")
+    skip = check_skip(skip, u.shape[0], r.shape[0] + 1)
+    P = play_outputs(r, u)
+    A = np.hstack([P, np.ones((u.shape[0], 1))])[skip:]
+    lb = np.full(A.shape[1], -np.inf)
+    if invertible:
+        lb[: r.shape[0]] = 0.0
+        lb[0] = _EPS_W
+    sol = lsq_linear(A, y[skip:], bounds=(lb, np.full(A.shape[1], np.inf)), method="bvls")
+    w, off = sol.x[:-1], sol.x[-1]
+    model = PIParams(r, w)
+    yp = P[skip:] @ w + off
+    return make_result("pi", model, off, u[skip:], y[skip:], yp, time.perf_counter() - t0,
+                       {"status": int(sol.status), "cost": float(sol.cost)})
+
+
+def _mpi_dead_zone_thresholds(z: np.ndarray, m: int) -> np.ndarray:
+    """m signed thresholds in z, one at 0, the others spread over each side of the range."""
+    zmin, zmax = min(z.min(), 0.0), max(z.max(), 0.0)
+    n_side = m - 1
+    npos = int(round(n_side * zmax / (zmax - zmin))) if zmax > zmin else n_side
+    nneg = n_side - npos
+    pos = zmax * np.arange(1, npos + 1) / (npos + 1)
+    neg = zmin * np.arange(nneg, 0, -1) / (nneg + 1)
+    return np.concatenate([neg, [0.0], pos])
+
+
+def _mpi_basis(z: np.ndarray, s: np.ndarray):
+    """Interval basis of S: S(z) = B0(z) + B(z) @ W, and the interval index of each z."""
+    i0 = int(np.flatnonzero(s == 0.0)[0])
+    lo_c = s[i0 - 1] if i0 > 0 else -np.inf
+    hi_c = s[i0 + 1] if i0 + 1 < s.shape[0] else np.inf
+    b0 = np.clip(z, lo_c, hi_c)
+    cols = []
+    for i in range(i0 + 1, s.shape[0]):           # positive side intervals [s_i, s_i+1]
+        top = s[i + 1] if i + 1 < s.shape[0] else np.inf
+        cols.append(np.clip(z, s[i], top) - s[i])
+    for i in range(i0 - 1, -1, -1):               # negative side intervals [s_i-1, s_i]
+        bot = s[i - 1] if i > 0 else -np.inf
+        cols.append(np.clip(z, bot, s[i]) - s[i])
+    B = np.stack(cols, axis=1) if cols else np.zeros((z.shape[0], 0))
+    slope_idx = np.full(z.shape[0], -1)          # -1: centre interval (slope 1)
+    k = 0
+    for i in range(i0 + 1, s.shape[0]):
+        slope_idx[z > s[i]] = k
+        k += 1
+    for i in range(i0 - 1, -1, -1):
+        slope_idx[z < s[i]] = k
+        k += 1
+    return b0, B, slope_idx
+
+
+def _slopes_to_dz_weights(s: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """Dead-zone weights from the centre slope 1 and the outward cumulative slopes W."""
+    i0 = int(np.flatnonzero(s == 0.0)[0])
+    npos = s.shape[0] - 1 - i0
+    up = np.concatenate([[1.0], W[:npos]])
+    down = np.concatenate([[1.0], W[npos:]])
+    w = np.empty(s.shape[0])
+    w[i0] = 1.0
+    w[i0 + 1:] = np.diff(up)
+    w[:i0] = np.diff(down)[::-1]
+    return w
+
+
+def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_thresholds=None) -> FitResult:
+    """Fit a modified PI model y = S[H[u]] (seed 002 §3.1.2) under invertibility constraints.
+
+    Seed 002 identifies n = 16 plays and m = 16 dead zones by quadratic programming. Here:
+
+    1. a PI fit (:func:`fit_pi`) gives the play weights w_h with S = identity;
+    2. m dead-zone thresholds are spread over the range of z = H[u], one at 0;
+    3. bounded nonlinear least squares (``scipy.optimize.least_squares``, ``trf``, analytic
+       Jacobian) minimises || S(P w_h) + y_0 - y ||² over w_h (w_1 >= 1e-9, w_j >= 0), the
+       outward cumulative dead-zone slopes W_i >= 1e-9 (centre slope fixed to 1, which
+       removes the scale ambiguity between H and S) and y_0. The bounds are exactly the
+       invertibility conditions, so ``result.model.inverse()`` always exists.
+
+    Parameters
+    ----------
+    u, y : array_like, shape (N,)
+    n, m : int
+        Numbers of plays and dead zones (m includes the zero threshold).
+    skip : int
+        Leading samples left out of the cost.
+    thresholds : array_like, optional
+        Play thresholds (first 0); by default :func:`spread_thresholds`.
+    dz_thresholds : array_like, optional
+        Signed dead-zone thresholds in units of z = H[u], one equal to 0; by default spread
+        over the range of z from step 1.
+
+    Returns
+    -------
+    FitResult
+        ``model`` is a :class:`~piezokit.hysteresis.MPIParams`.
+    """
+    t0 = time.perf_counter()
+    n = V.integer("n", n, minimum=1) if thresholds is None else len(thresholds)
+    m = V.integer("m", m, minimum=1) if dz_thresholds is None else len(dz_thresholds)
+    u, y = check_pair(u, y, n + m)
+    skip = check_skip(skip, u.shape[0], n + m)
+    pi = fit_pi(u, y, n=n, skip=skip, thresholds=thresholds)
+    r = pi.model.thresholds
+    P = play_outputs(r, u)[skip:]
+    yy = y[skip:]
+    if dz_thresholds is None:
+        s = _mpi_dead_zone_thresholds(P @ pi.model.weights, m)
+    else:
+        s = MPIParams(r, pi.model.weights, dz_thresholds, np.ones(m)).dz_thresholds
+    nw = m - 1
+
+    def unpack(x):
+        return x[:n], x[n:n + nw], x[-1]
+
+    def resid(x):
+        w, W, off = unpack(x)
+        b0, B, _ = _mpi_basis(P @ w, s)
+        return b0 + B @ W + off - yy
+
+    def jac(x):
+        w, W, off = unpack(x)
+        b0, B, idx = _mpi_basis(P @ w, s)
+        slope = np.where(idx < 0, 1.0, W[np.maximum(idx, 0)] if nw else 1.0)
+        return np.hstack([slope[:, None] * P, B, np.ones((P.shape[0], 1))])
+
+    x0 = np.concatenate([pi.model.weights, np.ones(nw), [pi.offset]])
+    lb = np.concatenate([[_EPS_W], np.zeros(n - 1), np.full(nw, _EPS_W), [-np.inf]])
+    x0 = np.maximum(x0, lb)
+    sol = least_squares(resid, x0, jac=jac, bounds=(lb, np.inf), method="trf", x_scale="jac")
+    w, W, off = unpack(sol.x)
+    model = MPIParams(r, w, s, _slopes_to_dz_weights(s, W))
+    yp = resid(sol.x) + yy
+    return make_result("mpi", model, off, u[skip:], yy, yp, time.perf_counter() - t0,
+                       {"status": int(sol.status), "nfev": int(sol.nfev), "cost": float(sol.cost)})
+
+
+def _bouc_wen_sim(theta, v, nsub, out):
+    fp = np.array([theta[0], 0.5 * (theta[1] + theta[2]), 0.5 * (theta[1] - theta[2]), theta[3]])
+    _bw.simulate_kernel(fp, np.zeros(1, dtype=np.int64), v, np.zeros(1), nsub, out)
+    return out + theta[4]
+
+
+def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> FitResult:
+    """Fit the Bouc-Wen model of seed 000 eq 2 by nonlinear least squares.
+
+    Minimises || G_h v - x_h[v] + y_0 - y ||² over (Γ, Φ, Ψ, G_h, y_0), as seed 000 §IV-B
+    does with MATLAB's nonlinear curve fitting on a 40 V, 10 Hz sine. The search runs in
+    (Γ, Φ + Ψ, Φ - Ψ, G_h, y_0) with Φ + Ψ >= 1e-6/ptp(v), the condition for a bounded state
+    (``scipy.optimize.least_squares``, ``trf``, finite-difference Jacobian). Initial values:
+    G_h from a straight-line fit, the bound Γ/(Φ+Ψ) from the loop's half-width, and
+    ``starts`` saturation rates (Φ+Ψ)·ptp(v) in {5, 50, 500, ...}; the best cost wins.
+
+    Parameters
+    ----------
+    v, y : array_like, shape (N,)
+        Input voltage (V) and output in the units of G_h v (the seed fits the
+        voltage-equivalent output; scale a displacement by the static gain first).
+    skip : int
+        Leading samples left out of the cost.
+    substeps : int
+        Minimum RK4 sub-steps per sample (more are taken automatically for large steps).
+    starts : int
+        Number of initial saturation rates tried (>= 1).
+
+    Returns
+    -------
+    FitResult
+        ``model`` is a :class:`~piezokit.hysteresis.BoucWenParams`.
+    """
+    t0 = time.perf_counter()
+    v, y = check_pair(v, y, 5, u_name="v")
+    skip = check_skip(skip, v.shape[0], 5)
+    nsub = V.integer("substeps", substeps, minimum=1)
+    starts = V.integer("starts", starts, minimum=1)
+    span = np.ptp(v)
+    A = np.stack([v, np.ones_like(v)], axis=1)[skip:]
+    (g0, off0), *_ = np.linalg.lstsq(A, y[skip:], rcond=None)
+    half_width = max(0.5 * np.ptp(g0 * v[skip:] + off0 - y[skip:]), 1e-12 * (1 + abs(g0) * span))
+    out = np.empty_like(v)
+    yy = y[skip:]
+
+    def resid(theta):
+        return _bouc_wen_sim(theta, v, nsub, out)[skip:] - yy
+
+    best = None
+    for k in range(starts):
+        srate = 5.0 * 10.0 ** k / span
+        th0 = np.array([half_width * srate, srate, 0.8 * srate, g0, off0])
+        lb = np.array([-np.inf, 1e-6 / span, -np.inf, 1e-12, -np.inf])
+        sol = least_squares(resid, th0, bounds=(lb, np.inf), method="trf", x_scale="jac")
+        if best is None or sol.cost < best.cost:
+            best = sol
+    th = best.x
+    model = BoucWenParams(gamma=float(th[0]), phi=float(0.5 * (th[1] + th[2])),
+                          psi=float(0.5 * (th[1] - th[2])), gain=float(th[3]))
+    yp = resid(th) + yy
+    return make_result("bouc_wen", model, th[4], v[skip:], yy, yp, time.perf_counter() - t0,
+                       {"status": int(best.status), "nfev": int(best.nfev), "cost": float(best.cost)})
+
+
+def fit_creep(t, u, y, time_constants=None, n_tau: int = 6) -> FitResult:
+    """Fit the multi-time-constant LTI creep operator to a record (e.g. step-and-hold).
+
+    y ≈ g0 u + sum_k c_k x_k[u] + y_0 with fixed log-spaced time constants; (g0, c, y_0) by
+    bounded linear least squares with g0 >= 0 and c_k >= 0 (a creep that only grows, as in
+    seed 001 Fig. 18). By default tau spans 3·dt to the record duration, ``n_tau`` values.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Time (s), strictly increasing and uniformly sampled.
+    u, y : array_like, shape (N,)
+        Input and output.
+    time_constants : array_like, optional
+        tau_k (s).
+    n_tau : int
+        Number of log-spaced time constants when ``time_constants`` is not given.
+
+    Returns
+    -------
+    FitResult
+        ``model`` is a :class:`~piezokit.hysteresis.CreepParams`; ``hysteresis_pct`` is NaN.
+    """
+    t0 = time.perf_counter()
+    t = V.time_vector("t", t)
+    n_tau = V.integer("n_tau", n_tau, minimum=1)
+    k = n_tau if time_constants is None else len(time_constants)
+    u, y = check_pair(u, y, k + 2)
+    V.same_length(t=t, u=u)
+    dt = float(np.mean(np.diff(t)))
+    if np.ptp(np.diff(t)) > 1e-6 * dt:
+        raise DataError("t: creep fitting needs uniformly sampled time")
+    tau = (np.geomspace(3 * dt, t[-1] - t[0], n_tau) if time_constants is None
+           else np.asarray(time_constants, dtype=np.float64))
+    X = lag_outputs(tau, u, dt, state0=np.concatenate([np.full(tau.shape[0], u[0]), [u[0]]]))
+    A = np.hstack([u[:, None], X, np.ones((u.shape[0], 1))])
+    lb = np.concatenate([np.zeros(1 + tau.shape[0]), [-np.inf]])
+    sol = lsq_linear(A, y, bounds=(lb, np.inf), method="bvls")
+    model = CreepParams(float(sol.x[0]), tau, sol.x[1:-1])
+    yp = A @ sol.x
+    return make_result("creep", model, sol.x[-1], u, y, yp, time.perf_counter() - t0,
+                       {"status": int(sol.status)}, loop=False)
+
+
+def fit_log_creep(t, y, t_step: float = 0.0, t0: float | None = None) -> FitResult:
+    """Fit the logarithmic creep law y = y0 (1 + γ log10((t - t_step)/t0)) to a step-and-hold.
+
+    Linear least squares on [1, log10(τ/t0)], τ = t - t_step >= t0, gives y0 and y0·γ.
+
+    Parameters
+    ----------
+    t, y : array_like, shape (N,)
+        Time (s) and output after (and possibly before) the step.
+    t_step : float
+        Time of the step (s).
+    t0 : float, optional
+        Reference time after the step (s); by default 1 % of the hold duration.
+
+    Returns
+    -------
+    FitResult
+        ``model`` is a :class:`~piezokit.hysteresis.LogCreepParams`, ``input`` the time after
+        the step; ``hysteresis_pct`` is NaN.
+    """
+    start = time.perf_counter()
+    t = V.time_vector("t", t)
+    y = V.finite_array("y", y)
+    V.same_length(t=t, y=y)
+    t_step = V.real("t_step", t_step)
+    hold = t[-1] - t_step
+    if hold <= 0:
+        raise DataError(f"t_step: the record ends at {t[-1]} s, before the step at {t_step} s")
+    t0 = 0.01 * hold if t0 is None else V.positive("t0", t0)
+    sel = (t - t_step) >= t0
+    if np.count_nonzero(sel) <= 2:
+        raise DataError(f"only {np.count_nonzero(sel)} samples after t0, too few to fit 2 parameters")
+    tau = t[sel] - t_step
+    A = np.stack([np.ones_like(tau), np.log10(tau / t0)], axis=1)
+    (y0, y0g), *_ = np.linalg.lstsq(A, y[sel], rcond=None)
+    if y0 == 0.0:
+        raise IdentificationError("log creep: fitted y0 is 0, the record holds no step response")
+    model = LogCreepParams(float(y0), float(y0g / y0), float(t0))
+    yp = A @ np.array([y0, y0g])
+    return make_result("log_creep", model, 0.0, tau, y[sel], yp, time.perf_counter() - start, loop=False)
