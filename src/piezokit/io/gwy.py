@@ -62,11 +62,13 @@ def save_gwy(path, images: "dict[str, ScanImage] | ScanImage", title: str = "Hei
             data, xreal=float(img.xreal), yreal=float(img.yreal), xoff=float(img.x0), yoff=float(img.y0),
             si_unit_xy=img.units_xy, si_unit_z=img.units_z)
         container[f"/{n}/data/title"] = name
+        container.typecodes[f"/{n}/data/title"] = "s"  # gwyfile would store a 1-letter title as a char
         if empty.any():
             container[f"/{n}/mask"] = GwyDataField(
                 empty.astype(np.float64), xreal=float(img.xreal), yreal=float(img.yreal),
                 xoff=float(img.x0), yoff=float(img.y0), si_unit_xy=img.units_xy, si_unit_z="")
-        container[f"/{n}/meta"] = GwyContainer({"coverage": repr(float(img.coverage)), "source": "piezokit"})
+        container[f"/{n}/meta"] = GwyContainer({"coverage": repr(float(img.coverage)), "source": "piezokit"},
+                                               typecodes={"coverage": "s", "source": "s"})
     out = Path(os.fspath(path))
     with open(out, "wb") as f:
         container.tofile(f)

@@ -219,7 +219,8 @@ class Raster(_Trajectory):
         tp = self.period
         tau = self.turnaround * tp
         v = self.sweep_speed
-        ph = np.mod(t, tp)
+        c = t * self.line_rate
+        ph = np.where(c >= self.lines, tp, (c - np.floor(c)) * tp)  # the end is on the last retrace
         rising = ph <= tp / 2
         s = np.where(rising, ph, tp - ph)  # time from the last trough, mirrored on the fall
         sign = np.where(rising, 1.0, -1.0)  # d s / d t
@@ -249,8 +250,9 @@ class Raster(_Trajectory):
         tp = self.period
         sig = self.step_fraction * tp
         dy = self.line_spacing
-        line = np.clip(np.floor(t / tp), 0, self.lines - 1)
-        b = np.rint(t / tp)
+        c = t * self.line_rate
+        line = np.clip(np.floor(c), 0, self.lines - 1)
+        b = np.rint(c)
         u = t - b * tp
         in_step = (b >= 1) & (b <= self.lines - 1) & (np.abs(u) < sig / 2) if sig > 0 else np.zeros(t.shape, bool)
         if sig > 0:
@@ -268,10 +270,11 @@ class Raster(_Trajectory):
         return self._x(t, order), self._y(t, order)
 
     def _segments(self, t):
-        tp = self.period
-        seg = np.clip(np.floor(t / tp), 0, self.lines - 1).astype(np.int64)
-        ph = t - seg * tp
-        direction = np.where(ph < tp / 2, 1, -1).astype(np.int8)
+        c = t * self.line_rate
+        k = np.floor(c)
+        seg = np.clip(k, 0, self.lines - 1).astype(np.int64)
+        # the end point t = duration belongs to the last line's retrace
+        direction = np.where((c - k < 0.5) & (k < self.lines), 1, -1).astype(np.int8)
         return seg, direction
 
 
