@@ -22,6 +22,7 @@ app = typer.Typer(
 # One module per group of commands; each defines register(app).
 COMMAND_MODULES = (
     "piezokit.cli.run",
+    "piezokit.cli.fit",
 )
 
 for _name in COMMAND_MODULES:
