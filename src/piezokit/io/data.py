@@ -177,7 +177,8 @@ def load_tdms(path, time_col: str | None = "time", input_col: str = "input", out
         if time_col in names:
             t = column(time_col)
         elif "wf_increment" in g[input_col].properties:
-            t = g[input_col].time_track()
+            props = g[input_col].properties
+            t = float(props.get("wf_start_offset", 0.0)) + float(props["wf_increment"]) * np.arange(u.shape[0])
             time_unit = "s"
         else:
             raise DataError(f"{path}: missing column (channel) {time_col!r} and no waveform time track")

@@ -1,0 +1,127 @@
+import numpy as np
+import pytest
+
+from piezokit.errors import DataError
+from piezokit.hysteresis import (BoucWenParams, CreepParams, MPIParams, PIParams, PreisachParams,
+                                 RDPIInverseParams, preisach_grid, simulate_bouc_wen, simulate_creep,
+                                 simulate_mpi, simulate_pi, simulate_preisach, simulate_rdpi)
+from piezokit.ident.hyst_rdpi import fit_rdpi_inverse
+from piezokit.ident.hysteresis import fit_bouc_wen, fit_creep, fit_log_creep, fit_mpi, fit_pi, spread_thresholds
+from piezokit.ident.preisach import fit_preisach
+
+RNG = np.random.default_rng(20)
+
+
+def decaying_sine(n=6001, amp=40.0):
+    t = np.linspace(0, 3, n)
+    return amp * np.sin(2 * np.pi * t) * np.minimum(1.0, t)
+
+
+def test_pi_fit_recovers_weights():
+    u = decaying_sine()
+    r = spread_thresholds(u, 15)
+    w = np.r_[0.5, RNG.uniform(0, 0.1, 14)]
+    sigma = 0.05
+    y = simulate_pi(PIParams(r, w), u).output + 3.0
+    fit = fit_pi(u, y + sigma * RNG.standard_normal(u.size), n=15)
+    assert fit.rms <= 1.2 * sigma
+    np.testing.assert_allclose(fit.model.weights, w, atol=0.01)
+    assert fit.offset == pytest.approx(3.0, abs=0.02)
+    fit.model.inverse()  # constrained fit is invertible
+
+
+def test_mpi_fit_recovers_model_with_known_thresholds_and_default_grid():
+    u = decaying_sine()
+    r = spread_thresholds(u, 8)
+    true = MPIParams(r, np.r_[0.5, RNG.uniform(0, 0.1, 7)], [-10, -5, 0, 5, 10, 15.0],
+                     [0.2, 0.1, 1, 0.2, 0.3, -0.4])
+    sigma = 0.05
+    y = simulate_mpi(true, u).output + sigma * RNG.standard_normal(u.size)
+    fit = fit_mpi(u, y, n=8, dz_thresholds=true.dz_thresholds)
+    assert fit.rms <= 1.2 * sigma
+    np.testing.assert_allclose(fit.model.weights, true.weights, atol=0.01)
+    np.testing.assert_allclose(fit.model.dz_weights, true.dz_weights, atol=0.01)
+    # with the default threshold grid the piecewise-linear S is only approximated
+    fit16 = fit_mpi(u, y, n=8, m=24)
+    assert fit16.rms <= 1.2 * sigma
+    fit16.model.inverse()
+
+
+def test_bouc_wen_fit_recovers_seed000_set():
+    p = BoucWenParams.seed000()
+    t = np.linspace(0, 0.3, 3001)
+    v = 40 * np.sin(2 * np.pi * 10 * t)       # seed 000: 40 V, 10 Hz
+    sigma = 0.01
+    y = simulate_bouc_wen(p, v).output + sigma * RNG.standard_normal(v.size)
+    fit = fit_bouc_wen(v, y)
+    assert fit.rms <= 1.2 * sigma
+    assert fit.model.gain == pytest.approx(1.143, rel=1e-3)
+    assert fit.model.bound() == pytest.approx(p.bound(), rel=0.02)
+    assert fit.model.gamma == pytest.approx(0.7091, rel=0.1)
+    assert fit.model.phi + fit.model.psi == pytest.approx(2.2425, rel=0.1)
+
+
+def test_preisach_fit_by_nnls():
+    u = decaying_sine(4001, 5.0)
+    a, b = preisach_grid(8, u.min() - 1e-9 * np.ptp(u), u.max() + 1e-9 * np.ptp(u))
+    true = PreisachParams(a, b, RNG.uniform(0, 1, a.size), 2.0)
+    sigma = 0.05
+    y = simulate_preisach(true, u).output + sigma * RNG.standard_normal(u.size)
+    fit = fit_preisach(u, y, levels=8)
+    assert fit.rms <= 1.2 * sigma
+    assert (fit.model.weights >= 0).all()
+
+
+def test_creep_fits_from_step_and_hold():
+    dt = 0.05
+    t = np.arange(12000) * dt
+    u = np.where(t >= 1.0, 20.0, 0.0)
+    true = CreepParams(0.9, np.geomspace(3 * dt, t[-1], 6), [0.0, 0.02, 0.01, 0.03, 0.02, 0.01])
+    sigma = 0.02
+    y = simulate_creep(true, u, dt).output + sigma * RNG.standard_normal(t.size)
+    fit = fit_creep(t, u, y)
+    assert fit.rms <= 1.2 * sigma
+    assert fit.model.gain == pytest.approx(0.9, abs=0.01)
+    # log law on the same record, after the step
+    y_log = 18.0 * (1 + 0.05 * np.log10(np.maximum(t - 1.0, 1e-3) / 1.0))
+    flog = fit_log_creep(t, y_log + sigma * RNG.standard_normal(t.size), t_step=1.0, t0=1.0)
+    assert flog.model.gamma == pytest.approx(0.05, rel=0.02)
+    assert flog.rms <= 1.2 * sigma
+
+
+def test_seed004_three_step_lm_recovers_model():
+    # Table 1's k, b, c with G = identity: steps I and II can represent the data, step III
+    # recovers it. With Table 1's cubic G the LM of steps I-II (which have no G) ends in a
+    # distorted c from which step III does not escape (RMS about 3 sigma, see docs/hysteresis.md).
+    dt = 5e-5
+    s4 = RDPIInverseParams.seed004(y_max=1.2)
+    true = RDPIInverseParams(s4.thresholds, s4.slopes * 3.52, s4.offsets * 3.52, s4.saturation, [1.0, 0.0, 0.0])
+    t = np.arange(10000) * dt
+    y1 = np.sin(2 * np.pi * 5 * t)
+    y2 = (np.sin(8 * np.pi * t) + np.sin(46 * np.pi * t) + np.sin(70 * np.pi * t)) / 3 * 1.1
+    sigma = 0.1
+    u1 = simulate_rdpi(true, y1, dt).output + sigma * RNG.standard_normal(t.size)
+    u2 = simulate_rdpi(true, y2, dt).output + sigma * RNG.standard_normal(t.size)
+    fit = fit_rdpi_inverse(u1, y1, dt, u2, y2, dt, thresholds=true.thresholds)
+    assert fit.rms <= 1.2 * sigma
+    assert fit.info["steps"][2] <= fit.info["steps"][1]
+
+
+@pytest.mark.parametrize("u,y,match", [
+    (np.r_[1.0, np.nan, 2.0] * np.ones(1), np.ones(3), "NaN or inf"),
+    (np.arange(10.0), np.arange(9.0), "mismatched lengths"),
+    (np.ones(100), np.arange(100.0), "input is constant"),
+    (np.arange(10.0), np.arange(10.0), "too few"),
+])
+def test_bad_data_is_named(u, y, match):
+    with pytest.raises(DataError, match=match):
+        fit_pi(u, y, n=15)
+    with pytest.raises(DataError, match=match):
+        fit_bouc_wen(u, y) if len(u) > 10 or "too" not in match else fit_mpi(u, y)
+
+
+def test_bad_time_is_named():
+    with pytest.raises(DataError, match="strictly increasing"):
+        fit_creep([0.0, 1.0, 1.0, 2.0], [0, 1, 1, 1.0], [0, 1, 1, 1.0])
+    with pytest.raises(DataError, match="inf"):
+        fit_pi(np.r_[np.arange(20.0), np.inf], np.arange(21.0))
