@@ -34,7 +34,8 @@ eq 16 compensator                         ``_bouc_wen_kernel.compensator_step`` 
 ========================================  ==========================================  =====================================
 
 The Bouc-Wen model itself is a continuous block: the engine calls
-``_bouc_wen_kernel.rk4_advance`` and ``_bouc_wen_kernel.output``.
+``_bouc_wen_kernel.advance(fp, fo, x_h, v0, v1, nsub)`` and ``_bouc_wen_kernel.output``
+(offset-based: no array slicing in the step loop).
 """
 
 from piezokit.hysteresis.bouc_wen import (

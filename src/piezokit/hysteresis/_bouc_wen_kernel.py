@@ -1,40 +1,23 @@
 """Private, pure numba kernels of the Bouc-Wen model (seed 000 eq 2).
 
-Conventions shared by every continuous nonlinear block of the engine:
+Parameters ``fp[fo:fo+4] = [Γ, Φ, Ψ, G_h]``. The state is the scalar hysteretic variable x_h.
 
-- ``fp`` float64 parameter vector, ``ip`` int64 parameter vector, ``x`` state vector;
-- ``deriv(fp, ip, x, u, udot, dx)`` writes dx/dt into ``dx`` for input ``u`` and input rate
-  ``udot`` (the engine interpolates the input linearly across a step, so ``udot`` is constant
-  over the step);
-- ``output(fp, ip, x, u)`` returns the scalar output.
+With the input interpolated linearly across a step (v̇ constant), eq 2 reads
+dx_h/dt = v̇ · f(x_h) with f(x) = Γ − Φ sgn(v̇) x − Ψ |x|, so classical RK4 in time with step h
+is the same arithmetic as RK4 in the input with step Δv = v̇ h: the kernels integrate in the
+input increment, which also makes the model's rate independence exact.
 
-Bouc-Wen parameters: ``fp = [Gamma, Phi, Psi, G_h]``.
+Kernels take the parameter array and an offset (no array slicing: a slice costs a reference
+count update, which dominates such small kernels inside the engine's step loop).
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
 from numba import njit
 
 N_FP = 4
-N_STATE = 1
-
-
-@njit(cache=True)
-def deriv(fp, ip, x, u, udot, dx):
-    """dx/dt = Γ v̇ − Φ |v̇| x − Ψ v̇ |x|."""
-    gam = fp[0]
-    phi = fp[1]
-    psi = fp[2]
-    h = x[0]
-    dx[0] = gam * udot - phi * abs(udot) * h - psi * udot * abs(h)
-
-
-@njit(cache=True)
-def output(fp, ip, x, u):
-    """Output G_h·v − x."""
-    return fp[3] * u - x[0]
-
 
 # Largest input increment per RK4 sub-step, in units of 1/(|Φ|+|Ψ|): keeps the explicit
 # integration well inside RK4's stability region (|hλ| < 2.78) and accurate to ~1e-7.
@@ -42,53 +25,56 @@ MAX_STEP = 0.1
 
 
 @njit(cache=True)
-def rk4_advance(fp, ip, x, u0, u1, dt, nsub, k1, k2, k3, k4, xt):
-    """Advance ``x`` in place over one step of length ``dt``, input linear from u0 to u1.
-
-    ``nsub`` is the minimum number of RK4 sub-steps; more are taken when the input increment
-    is large, so that each sub-step changes v by at most ``MAX_STEP / (|Φ| + |Ψ|)`` (the model
-    is stiff in v with rate Φ + Ψ). ``k1..k4`` and ``xt`` are scratch arrays of the state size.
-    """
-    n = x.shape[0]
-    need = int(np.ceil(abs(u1 - u0) * (abs(fp[1]) + abs(fp[2])) / MAX_STEP))
-    if need > nsub:
-        nsub = need
-    h = dt / nsub
-    udot = (u1 - u0) / dt
-    for s in range(nsub):
-        ua = u0 + (u1 - u0) * (s / nsub)
-        um = u0 + (u1 - u0) * ((s + 0.5) / nsub)
-        ub = u0 + (u1 - u0) * ((s + 1.0) / nsub)
-        deriv(fp, ip, x, ua, udot, k1)
-        for i in range(n):
-            xt[i] = x[i] + 0.5 * h * k1[i]
-        deriv(fp, ip, xt, um, udot, k2)
-        for i in range(n):
-            xt[i] = x[i] + 0.5 * h * k2[i]
-        deriv(fp, ip, xt, um, udot, k3)
-        for i in range(n):
-            xt[i] = x[i] + h * k3[i]
-        deriv(fp, ip, xt, ub, udot, k4)
-        for i in range(n):
-            x[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+def _f(gam, phi_s, psi, x):
+    return gam - phi_s * x - psi * abs(x)
 
 
 @njit(cache=True)
-def simulate_kernel(fp, ip, v, x0, nsub, out):
-    """Open-loop response to samples ``v`` (unit time step: Bouc-Wen is rate-independent).
+def advance(fp, fo, xh, u0, u1, nsub):
+    """Hysteretic state after the input moves linearly from ``u0`` to ``u1``.
+
+    ``nsub`` is the minimum number of RK4 sub-steps; more are taken when the increment is large,
+    so that each sub-step changes v by at most ``MAX_STEP / (|Φ| + |Ψ|)`` (the model is stiff in
+    v with rate Φ + Ψ).
+    """
+    du = u1 - u0
+    if du == 0.0:
+        return xh
+    gam = fp[fo]
+    phi = fp[fo + 1]
+    psi = fp[fo + 2]
+    need = int(math.ceil(abs(du) * (abs(phi) + abs(psi)) / MAX_STEP))
+    if need > nsub:
+        nsub = need
+    h = du / nsub
+    phi_s = phi if du > 0.0 else -phi
+    x = xh
+    for _ in range(nsub):
+        k1 = _f(gam, phi_s, psi, x)
+        k2 = _f(gam, phi_s, psi, x + 0.5 * h * k1)
+        k3 = _f(gam, phi_s, psi, x + 0.5 * h * k2)
+        k4 = _f(gam, phi_s, psi, x + h * k3)
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+@njit(cache=True)
+def output(fp, fo, xh, u):
+    """Output G_h·v − x_h."""
+    return fp[fo + 3] * u - xh
+
+
+@njit(cache=True)
+def simulate_kernel(fp, v, x0, nsub, out):
+    """Open-loop response to the samples ``v`` (only their sequence matters).
 
     Writes the outputs into ``out`` (same length as ``v``) and returns the final state.
     """
-    x = x0.copy()
-    k1 = np.empty(1)
-    k2 = np.empty(1)
-    k3 = np.empty(1)
-    k4 = np.empty(1)
-    xt = np.empty(1)
-    out[0] = output(fp, ip, x, v[0])
+    x = x0
+    out[0] = output(fp, 0, x, v[0])
     for i in range(1, v.shape[0]):
-        rk4_advance(fp, ip, x, v[i - 1], v[i], 1.0, nsub, k1, k2, k3, k4, xt)
-        out[i] = output(fp, ip, x, v[i])
+        x = advance(fp, 0, x, v[i - 1], v[i], nsub)
+        out[i] = output(fp, 0, x, v[i])
     return x
 
 
@@ -98,10 +84,8 @@ def simulate_kernel(fp, ip, v, x0, nsub, out):
 # and the compensator's previous output).
 
 @njit(cache=True)
-def _plant_residual(fp, ip, x, v0, v, ub, xt, k1, k2, k3, k4, xs):
-    xt[0] = x[0]
-    rk4_advance(fp, ip, xt, v0, v, 1.0, ip[0], k1, k2, k3, k4, xs)
-    return fp[3] * v - xt[0] - ub
+def _plant_residual(fp, nsub, xh, v0, v, ub):
+    return fp[3] * v - advance(fp, 0, xh, v0, v, nsub) - ub
 
 
 @njit(cache=True)
@@ -116,34 +100,29 @@ def compensator_step(fp, ip, state, u, dt):
     """
     ub = u
     gh = fp[3]
-    x = state[0:1]
+    nsub = ip[0]
+    xh = state[0]
     v0 = state[1]
-    xt = np.empty(1)
-    k1 = np.empty(1)
-    k2 = np.empty(1)
-    k3 = np.empty(1)
-    k4 = np.empty(1)
-    xs = np.empty(1)
     bound = abs(fp[0]) / (fp[1] + fp[2])
-    big = max(bound, abs(x[0])) * 1.001 + 1e-9
+    big = max(bound, abs(xh)) * 1.001 + 1e-9
     lo = (ub - big) / gh
     hi = (ub + big) / gh
-    glo = _plant_residual(fp, ip, x, v0, lo, ub, xt, k1, k2, k3, k4, xs)
-    ghi = _plant_residual(fp, ip, x, v0, hi, ub, xt, k1, k2, k3, k4, xs)
+    glo = _plant_residual(fp, nsub, xh, v0, lo, ub)
+    ghi = _plant_residual(fp, nsub, xh, v0, hi, ub)
     for _ in range(60):  # widen if the bracket does not hold (never for a consistent state)
         if glo <= 0.0 and ghi >= 0.0:
             break
         big *= 2.0
         lo = (ub - big) / gh
         hi = (ub + big) / gh
-        glo = _plant_residual(fp, ip, x, v0, lo, ub, xt, k1, k2, k3, k4, xs)
-        ghi = _plant_residual(fp, ip, x, v0, hi, ub, xt, k1, k2, k3, k4, xs)
+        glo = _plant_residual(fp, nsub, xh, v0, lo, ub)
+        ghi = _plant_residual(fp, nsub, xh, v0, hi, ub)
     tol = 1e-13 * (1.0 + abs(ub))
     v = 0.5 * (lo + hi)
     side = 0
     for _ in range(200):
         v = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
-        gv = _plant_residual(fp, ip, x, v0, v, ub, xt, k1, k2, k3, k4, xs)
+        gv = _plant_residual(fp, nsub, xh, v0, v, ub)
         if abs(gv) <= tol or hi - lo <= 1e-15 * (1.0 + abs(v)):
             break
         if gv < 0.0:
@@ -156,8 +135,7 @@ def compensator_step(fp, ip, state, u, dt):
             if side == 1:
                 glo *= 0.5
             side = 1
-    _plant_residual(fp, ip, x, v0, v, ub, xt, k1, k2, k3, k4, xs)
-    state[0] = xt[0]
+    state[0] = advance(fp, 0, xh, v0, v, nsub)
     state[1] = v
     return v
 

@@ -123,8 +123,8 @@ def simulate(params: BoucWenParams, v, state0=None, substeps: int = 1) -> BoucWe
     if x0.shape != (1,):
         raise V.ParameterError(f"state0: expected shape (1,), got {x0.shape}")
     out = np.empty_like(v)
-    xf = _k.simulate_kernel(params.pack(), np.zeros(1, dtype=np.int64), v, x0, nsub, out)
-    return BoucWenResponse(input=v, output=out, state=xf)
+    xf = _k.simulate_kernel(params.pack(), v, float(x0[0]), nsub, out)
+    return BoucWenResponse(input=v, output=out, state=np.array([xf]))
 
 
 @dataclass(frozen=True)

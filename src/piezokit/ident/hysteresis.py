@@ -208,7 +208,7 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
 
 def _bouc_wen_sim(theta, v, nsub, out):
     fp = np.array([theta[0], 0.5 * (theta[1] + theta[2]), 0.5 * (theta[1] - theta[2]), theta[3]])
-    _bw.simulate_kernel(fp, np.zeros(1, dtype=np.int64), v, np.zeros(1), nsub, out)
+    _bw.simulate_kernel(fp, v, 0.0, nsub, out)
     return out + theta[4]
 
 

@@ -32,45 +32,54 @@ _QUANTIZER = K.QUANTIZER
 _TUNNELING = K.TUNNELING
 _DELAY = K.DELAY
 _BOUC_WEN = K.BOUC_WEN
+_LTI_VIEW = K.LTI_VIEW
 
 
 @njit(cache=True)
-def _lti_output(fp, fo, n, m, p, x, xo, u, sig, so):
-    """sig[so:so+p] = C x + D u."""
-    c0 = fo + n * n + m * n
-    d0 = c0 + n * p
+def _lti_output(fp, c0, n, m, p, x, xo, u, sig, so):
+    """sig[so:so+p] = C x + D u, with C^T (n×p) at fp[c0:] followed by D^T (m×p).
+
+    The matrices are taken as 2-D views so that every index is a non-negative loop variable:
+    the inner loops then compile to SIMD code (no wrap-around checks on computed offsets).
+    """
+    ct = fp[c0:c0 + n * p].reshape((n, p))
+    dt_ = fp[c0 + n * p:c0 + n * p + m * p].reshape((m, p))
+    xs = x[xo:xo + n]
+    ys = sig[so:so + p]
     for i in range(p):
-        sig[so + i] = 0.0
+        ys[i] = 0.0
     for j in range(n):
-        xj = x[xo + j]
-        base = c0 + j * p
+        xj = xs[j]
+        row = ct[j]
         for i in range(p):
-            sig[so + i] += fp[base + i] * xj
+            ys[i] += row[i] * xj
     for j in range(m):
         uj = u[j]
-        base = d0 + j * p
+        row = dt_[j]
         for i in range(p):
-            sig[so + i] += fp[base + i] * uj
+            ys[i] += row[i] * uj
 
 
 @njit(cache=True)
 def _lti_update(fp, fo, n, m, x, xo, u, xn):
-    """x[xo:xo+n] = A x + B u (xn is scratch of size >= n)."""
-    b0 = fo + n * n
+    """x[xo:xo+n] = A x + B u, with A^T (n×n) at fp[fo:] followed by B^T (m×n); xn scratch."""
+    at = fp[fo:fo + n * n].reshape((n, n))
+    bt = fp[fo + n * n:fo + n * n + m * n].reshape((m, n))
+    xs = x[xo:xo + n]
     for i in range(n):
         xn[i] = 0.0
     for j in range(n):
-        xj = x[xo + j]
-        base = fo + j * n
+        xj = xs[j]
+        row = at[j]
         for i in range(n):
-            xn[i] += fp[base + i] * xj
+            xn[i] += row[i] * xj
     for j in range(m):
         uj = u[j]
-        base = b0 + j * n
+        row = bt[j]
         for i in range(n):
-            xn[i] += fp[base + i] * uj
+            xn[i] += row[i] * uj
     for i in range(n):
-        x[xo + i] = xn[i]
+        xs[i] = xn[i]
 
 
 @njit(cache=True)
@@ -90,11 +99,6 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
     """
     nu = order.shape[0]
     npr = probe_idx.shape[0]
-    k1s = np.empty(8)
-    k2s = np.empty(8)
-    k3s = np.empty(8)
-    k4s = np.empty(8)
-    xts = np.empty(8)
     row = 0
     for k in range(k0, k1):
         # ---- phase 1: outputs in topological order
@@ -116,13 +120,18 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 n = ip[po]
                 m = ip[po + 1]
                 _gather(in_idx, io, ni, sig, scratch_u)
+                _lti_output(fp, fo + n * n + m * n, n, m, no, x, xo, scratch_u, sig, so)
+            elif kd == _LTI_VIEW:
+                n = ip[po]
+                m = ip[po + 1]
+                _gather(in_idx, io, ni, sig, scratch_u)
                 _lti_output(fp, fo, n, m, no, x, xo, scratch_u, sig, so)
             elif kd == _LTI_SAMPLED:
                 if k % period[b] == 0:
                     n = ip[po]
                     m = ip[po + 1]
                     _gather(in_idx, io, ni, sig, scratch_u)
-                    _lti_output(fp, fo, n, m, no, x, xo, scratch_u, sig, so)
+                    _lti_output(fp, fo + n * n + m * n, n, m, no, x, xo, scratch_u, sig, so)
                     _lti_update(fp, fo, n, m, x, xo, scratch_u, scratch_x)
             elif kd == _SATURATION:
                 lo = fp[fo]
@@ -139,7 +148,7 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
             elif kd == _QUANTIZER:
                 qs = fp[fo]
                 for i in range(no):
-                    sig[so + i] = qs * math.floor(sig[in_idx[io + i]] / qs + 0.5)
+                    sig[so + i] = qs * np.floor(sig[in_idx[io + i]] / qs + 0.5)
             elif kd == _TUNNELING:
                 d = sig[in_idx[io]]
                 if d > fp[fo + 2]:
@@ -155,11 +164,10 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                     sig[so + i] = x[xo + 1 + pos * no + i]
             elif kd == _BOUC_WEN:
                 v = sig[in_idx[io]]
-                xs = x[xo:xo + 1]
-                _bw.rk4_advance(fp[fo:fo + 4], ip[po:po + 1], xs, x[xo + 1], v, dt, ip[po],
-                                k1s[:1], k2s[:1], k3s[:1], k4s[:1], xts[:1])
+                xh = _bw.advance(fp, fo, x[xo], x[xo + 1], v, ip[po])
+                x[xo] = xh
                 x[xo + 1] = v
-                sig[so] = _bw.output(fp[fo:fo + 4], ip[po:po + 1], xs, v)
+                sig[so] = _bw.output(fp, fo, xh, v)
             # divergence check of this unit's outputs
             for i in range(no):
                 if not math.isfinite(sig[so + i]):

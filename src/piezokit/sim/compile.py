@@ -34,6 +34,7 @@ class Unit:
     feedthrough: np.ndarray  # bool (n_out, n_in)
     continuous: tuple | None = None  # (A, B, C, D) before discretization, for merged groups
     block: object = None              # the block itself, for single-block units
+    state_of: str | None = None       # LTI_VIEW units: name of the unit that owns the state
 
 
 def _toposort(units: list[Unit], producer: dict) -> list[int]:
@@ -127,9 +128,12 @@ class CompiledDiagram:
         fp_off, ip_off, x_off, x_len = [], [], [], []
         fps, ips, xs = [], [], []
         nf = ni = nx = 0
+        owner_x: dict[str, int] = {}
         for u in units:
             pk = u.packed
-            fp_off.append(nf); ip_off.append(ni); x_off.append(nx); x_len.append(len(pk.x0))
+            owner_x[u.name] = nx
+            shared = owner_x[u.state_of] if u.state_of is not None else nx
+            fp_off.append(nf); ip_off.append(ni); x_off.append(shared); x_len.append(len(pk.x0))
             fps.append(pk.fp); ips.append(pk.ip); xs.append(pk.x0)
             nf += len(pk.fp); ni += len(pk.ip); nx += len(pk.x0)
         probe_idx, probe_slices = [], []

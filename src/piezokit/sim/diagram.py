@@ -157,7 +157,7 @@ class Diagram:
             else:
                 units.append(_single_unit(b, self.dt, self._wires))
         for members in groups.values():
-            units.append(_merge_linear(members, self._wires, needed, self.dt))
+            units.extend(_merge_linear(members, self._wires, needed, self.dt))
         return CompiledDiagram.from_units(self.dt, units, probes)
 
 
@@ -216,6 +216,19 @@ def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     return e[:n, :n], e[:n, n:]
 
 
+def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
+    """Block-diagonal matrix that keeps the shapes of empty blocks (0×m, p×0)."""
+    rows = sum(m.shape[0] for m in mats)
+    cols = sum(m.shape[1] for m in mats)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for m in mats:
+        out[r:r + m.shape[0], c:c + m.shape[1]] = m
+        r += m.shape[0]
+        c += m.shape[1]
+    return out
+
+
 def _merge_linear(members, wires, needed, dt):
     """Merge wired continuous linear blocks into one ZOH-discretized unit.
 
@@ -228,19 +241,12 @@ def _merge_linear(members, wires, needed, dt):
     from piezokit.sim.compile import Unit
 
     mats = [b.matrices() for b in members]
-    a = scipy.linalg.block_diag(*[m[0] for m in mats]) if mats else np.zeros((0, 0))
-    bm = scipy.linalg.block_diag(*[m[1] for m in mats])
-    c = scipy.linalg.block_diag(*[m[2] for m in mats])
-    d = scipy.linalg.block_diag(*[m[3] for m in mats])
-    nx = sum(m[0].shape[0] for m in mats)
-    a = a.reshape(nx, nx)
-    bm = bm.reshape(nx, -1)
-    c = c.reshape(-1, nx)
+    a, bm, c, d = (_block_diag([m[i] for m in mats]) for i in range(4))
+    nx = a.shape[0]
     y_keys = [k for b in members for k in _all_outputs(b)]
     y_index = {k: i for i, k in enumerate(y_keys)}
     u_src = [s for b in members for s in _src_of(wires, b)]
     nu, ny = len(u_src), len(y_keys)
-    d = d.reshape(ny, nu)
     ext: list[tuple[str, int, int]] = []
     ext_index: dict[tuple[str, int, int], int] = {}
     mm = np.zeros((nu, ny))
@@ -276,10 +282,24 @@ def _merge_linear(members, wires, needed, dt):
         cur = nxt
     keep = [i for i, k in enumerate(y_keys) if k in needed]
     ad, bd = zoh(ag, bg, dt)
-    cg, dg, ft = cg[keep], dg[keep], cur[keep]
-    pk = Packed(kinds.LTI, _pack_lti(ad, bd, cg, dg),
-                np.array([nx, len(ext), len(keep)], np.int64), np.zeros(nx), bool(ft.any()))
     label = members[0].name if len(members) == 1 else "+".join(b.name for b in members)
-    return Unit(name=label, members=tuple(b.name for b in members), packed=pk, inputs=ext,
-                outputs=[y_keys[i] for i in keep], feedthrough=ft,
-                continuous=(ag, bg, cg, dg))
+    mnames = tuple(b.name for b in members)
+    # Outputs that depend on no input at this step are computed by the state-owning unit; each
+    # output with direct feedthrough gets its own view unit, so that it is scheduled after
+    # exactly the inputs it depends on (no false algebraic loop through the group).
+    plain = [i for i in keep if not cur[i].any()]
+    direct = [i for i in keep if cur[i].any()]
+    m = len(ext)
+    main = Unit(name=label, members=mnames,
+                packed=Packed(kinds.LTI, _pack_lti(ad, bd, cg[plain], dg[plain]),
+                              np.array([nx, m, len(plain)], np.int64), np.zeros(nx), False),
+                inputs=ext, outputs=[y_keys[i] for i in plain],
+                feedthrough=np.zeros((len(plain), m), bool), continuous=(ag, bg, cg[keep], dg[keep]))
+    units = [main]
+    for i in direct:
+        fp = np.concatenate([np.ascontiguousarray(cg[i:i + 1].T).ravel(),
+                             np.ascontiguousarray(dg[i:i + 1].T).ravel()])
+        units.append(Unit(name=f"{label}:{y_keys[i][0]}", members=mnames,
+                          packed=Packed(kinds.LTI_VIEW, fp, np.array([nx, m, 1], np.int64), np.zeros(0), True),
+                          inputs=ext, outputs=[y_keys[i]], feedthrough=cur[i:i + 1].copy(), state_of=label))
+    return units

@@ -14,9 +14,11 @@ TUNNELING = 7     # y = i0 exp(-k max(d, 0)) for d <= d_max, else 0 (seed 000 eq
 DELAY = 8         # y_k = u_{k-N}, elementwise ring buffer
 BOUC_WEN = 9      # Bouc-Wen ODE (seed 000 eq 2), RK4 in the input increment
 OPERATOR = 10     # discrete hysteresis/creep operator, sub-kind in ip[0] (see hysteresis)
+LTI_VIEW = 11     # direct-feedthrough outputs y = C x + D u of a merged linear group whose
+                  # state lives in another unit (so outputs that need no input come first)
 
 NAMES = {
     SOURCE: "source", LTI: "lti", LTI_SAMPLED: "lti_sampled", SATURATION: "saturation",
     DEAD_ZONE: "dead_zone", QUANTIZER: "quantizer", TUNNELING: "tunneling", DELAY: "delay",
-    BOUC_WEN: "bouc_wen", OPERATOR: "operator",
+    BOUC_WEN: "bouc_wen", OPERATOR: "operator", LTI_VIEW: "lti_view",
 }

@@ -1,0 +1,55 @@
+"""``piezokit run`` end to end, and the scenario loader's errors."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from piezokit import scenarios
+from piezokit.cli.main import app
+from piezokit.errors import ScenarioError
+
+runner = CliRunner()
+
+
+def test_run_default_scenario_writes_the_run_folder(tmp_path):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["run", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    for f in ("metrics.json", "signals.h5", "report.html", "tracking.png", "error.png", "hysteresis.png"):
+        assert (out / f).exists(), f
+    m = json.loads((out / "metrics.json").read_text())
+    # the PI loop tracks the 1 um triangle: error well below the range, but not zero (the
+    # ramp gives a steady error of slope / Kv, and hysteresis adds more at the turn)
+    assert 0.1 < m["rms_error_pct"] < 5.0
+    assert m["steps"] == 50001
+    html = (out / "report.html").read_text()
+    assert "tracking.png" in html and "rms_error_nm" in html
+
+
+def test_unknown_scenario_lists_valid_names():
+    r = runner.invoke(app, ["run", "nosuch"])
+    assert r.exit_code == 2
+    assert "unknown scenario 'nosuch'" in r.output and scenarios.DEFAULT in r.output
+
+
+@pytest.mark.parametrize("body, match", [
+    ('[sim]\ndt = -1e-6\n', r"sim\.dt: expected a positive number"),
+    ('[sim]\nstep = 1e-6\n', r"sim: unknown key 'step'"),
+    ('[sim]\nduration = "long"\n', r"sim\.duration: expected a number, got str"),
+    ('[controller]\nkp = true\n', r"controller\.kp: expected a number, got bool"),
+    ('colour = 3\n', r"unknown key 'colour'"),
+])
+def test_bad_scenario_files_get_one_line_errors(tmp_path, body, match):
+    p = tmp_path / "s.toml"
+    p.write_text('model = "single_axis"\n' + body)
+    with pytest.raises(ScenarioError, match=match):
+        scenarios.load(str(p))
+    r = runner.invoke(app, ["run", str(p)])
+    assert r.exit_code == 2
+    assert r.output.startswith("error: ") and r.output.count("\n") == 1
+
+
+def test_scenarios_lists_builtins():
+    r = runner.invoke(app, ["scenarios"])
+    assert r.exit_code == 0 and "single-axis-raster (default)" in r.output

@@ -1,0 +1,122 @@
+"""Build-time checks, divergence, continuation, results on disk."""
+
+import control
+import numpy as np
+import pytest
+
+from piezokit import dynamics as dyn
+from piezokit import sim
+from piezokit.errors import DiagramError, ParameterError, SimulationError
+
+
+def test_unconnected_input_is_named():
+    d = sim.Diagram(1e-6)
+    d.add(sim.Step(1.0, "r"), sim.Sum("+-", "e"))
+    d.connect(d.blocks[0].output, d.blocks[1].inputs[0])
+    with pytest.raises(DiagramError, match=r"input e\.u1 is not connected"):
+        d.build()
+
+
+def test_width_mismatch_and_double_drive():
+    d = sim.Diagram(1e-6)
+    r = d.add(sim.Source(np.zeros((10, 2)), "r"))
+    g = d.add(sim.Gain(1.0, "g"))
+    with pytest.raises(DiagramError, match="width mismatch"):
+        d.connect(r.output, g.input)
+    d.connect(r.output[0], g.input)
+    with pytest.raises(DiagramError, match="already driven"):
+        d.connect(r.output[1], g.input)
+
+
+def test_nonlinear_algebraic_loop_is_reported():
+    d = sim.Diagram(1e-6)
+    r = d.add(sim.Step(1.0, "r"))
+    s = d.add(sim.Sum("+-", "s"))
+    sat = d.add(sim.Saturation(-1, 1, "sat"))
+    d.connect(r.output, s.inputs[0])
+    d.connect(sat.output, s.inputs[1])
+    d.connect(s.output, sat.input)
+    with pytest.raises(DiagramError, match="algebraic loop.*sat"):
+        d.build()
+
+
+def test_sample_period_must_be_a_multiple_of_dt():
+    d = sim.Diagram(1e-6)
+    r = d.add(sim.Step(1.0, "r"))
+    k = d.add(sim.LTI(control.c2d(control.tf([1.0], [1.0, 1.0]), 2.5e-6), "k"))
+    d.connect(r.output, k.input)
+    with pytest.raises(DiagramError, match="not a whole multiple"):
+        d.build()
+
+
+def test_block_from_another_diagram_and_bad_names():
+    d1, d2 = sim.Diagram(1e-6), sim.Diagram(1e-6)
+    r = d1.add(sim.Step(1.0, "r"))
+    g = d2.add(sim.Gain(1.0, "g"))
+    with pytest.raises(DiagramError, match="not added"):
+        d2.connect(r.output, g.input)
+    with pytest.raises(ParameterError, match="name"):
+        sim.Gain(1.0, "bad name")
+    with pytest.raises(ParameterError, match="dt"):
+        sim.Diagram(-1e-6)
+    with pytest.raises(DiagramError, match="already"):
+        d2.add(sim.Gain(2.0, "g"))
+
+
+def test_divergence_names_block_and_time():
+    d = sim.Diagram(1e-3)
+    r = d.add(sim.Step(1.0, "r"))
+    s = d.add(sim.Sum("++", "s"))
+    p = d.add(sim.LTI(control.tf([1e3], [1.0, 0.0]), "p"))   # positive feedback around an integrator
+    q = d.add(sim.Quantizer(1e-12, "q"))
+    d.connect(r.output, s.inputs[0])
+    d.connect(q.output, s.inputs[1])
+    d.connect(s.output, p.input)
+    d.connect(p.output, q.input)
+    with pytest.raises(SimulationError, match=r"diverged.*at t = [0-9.e+-]+ s"):
+        d.build().simulate(10.0)
+
+
+def _loop():
+    d = sim.Diagram(1e-6)
+    r = d.add(sim.Sine(0.1, 100.0, "r"))
+    n = d.add(sim.WhiteNoise(1e-4, "n"))
+    e = d.add(sim.Sum("+-+", "e"))
+    k = d.add(sim.LTI(control.c2d(control.tf([0.3, 3000.0], [1.0, 0.0]), 2e-5, "tustin"), "k"))
+    p = d.add(sim.LTI(dyn.second_order(1.0, dyn.hz(630), 0.7), "p"))
+    d.connect(r.output, e.inputs[0])
+    d.connect(p.output, e.inputs[1])
+    d.connect(n.output, e.inputs[2])
+    d.connect(e.output, k.input)
+    d.connect(k.output, p.input)
+    d.probe(p.output, "y", unit="m")
+    return d.build()
+
+
+def test_continuing_from_final_state_equals_one_run():
+    m = _loop()
+    whole = m.simulate(2e-3, seed=5)
+    # noise differs per segment (each run draws its own stream), so compare a noiseless loop
+    first = m.simulate(1e-3, seed=5, inputs={"n": 0.0})
+    second = m.simulate(1e-3 - 1e-6, seed=5, inputs={"n": 0.0}, state=first.final_state)
+    full = m.simulate(2e-3, seed=5, inputs={"n": 0.0})
+    joined = np.concatenate([first["y"], second["y"]])
+    np.testing.assert_allclose(joined, full["y"], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(second.time, full.time[len(first.time):])
+    assert not np.allclose(whole["y"], full["y"])  # the noise does act
+
+
+def test_unknown_source_override():
+    with pytest.raises(ParameterError, match="no source block named 'zz'"):
+        _loop().simulate(1e-4, inputs={"zz": 1.0})
+
+
+def test_result_hdf5_round_trip(tmp_path):
+    res = _loop().simulate(1e-3, log_every=7)
+    path = res.save(tmp_path / "r.h5")
+    back = sim.SimulationResult.load(path)
+    np.testing.assert_array_equal(back["y"], res["y"])
+    np.testing.assert_array_equal(back.time, res.time)
+    assert back.units["y"] == "m" and back.log_every == 7
+    np.testing.assert_array_equal(back.final_state.x, res.final_state.x)
+    assert np.allclose(np.diff(res.time), 7e-6)
