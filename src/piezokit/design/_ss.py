@@ -180,3 +180,37 @@ def freqresp_abcd(a, b, c, d, omega: np.ndarray, dt: float = 0.0) -> np.ndarray:
     for i, si in enumerate(s):
         out[i] = cq @ np.linalg.solve(si * eye - h, bq) + d
     return out
+
+
+def _pow2(x: np.ndarray) -> np.ndarray:
+    x = np.where((x > 0) & np.isfinite(x), x, 1.0)
+    return 2.0 ** np.round(np.log2(x))
+
+
+def balance_states(a, b, c, iters: int = 30) -> np.ndarray:
+    """Diagonal state scaling t (powers of 2) equalizing row and column norms of [A B; C 0].
+
+    With x = diag(t) x̃ the balanced realization is (T⁻¹AT, T⁻¹B, CT); only the vector t is
+    returned (apply it with :func:`apply_state_scaling`).
+    """
+    n = a.shape[0]
+    t = np.ones(n)
+    if n == 0:
+        return t
+    aa, bb, cc = np.abs(a), np.abs(b), np.abs(c)
+    off = aa - np.diag(np.diag(aa))
+    for _ in range(iters):
+        at = off * (t[None, :] / t[:, None])
+        r = np.sqrt(np.sum(at**2, axis=1) + np.sum((bb / t[:, None]) ** 2, axis=1))
+        col = np.sqrt(np.sum(at**2, axis=0) + np.sum((cc * t[None, :]) ** 2, axis=0))
+        ok = (r > 0) & (col > 0)
+        f = np.where(ok, _pow2(np.sqrt(np.where(ok, r, 1.0) / np.where(ok, col, 1.0))), 1.0)
+        if np.all(f == 1.0):
+            break
+        t = t * f
+    return t
+
+
+def apply_state_scaling(a, b, c, t):
+    """Return (T⁻¹AT, T⁻¹B, CT) for T = diag(t)."""
+    return a * (t[None, :] / t[:, None]), b / t[:, None], c * t[None, :]

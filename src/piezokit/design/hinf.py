@@ -315,11 +315,6 @@ def _check_sizes(b, c, nmeas, ncon) -> tuple[int, int]:
 # scaling
 
 
-def _pow2(x: np.ndarray) -> np.ndarray:
-    x = np.where((x > 0) & np.isfinite(x), x, 1.0)
-    return 2.0 ** np.round(np.log2(x))
-
-
 def _prescale(a, b, c, d, nmeas, ncon):
     """Equivalence transformations of P that leave the H∞ problem unchanged.
 
@@ -328,28 +323,14 @@ def _prescale(a, b, c, d, nmeas, ncon):
     [B2; D12] and the rows of [C2 D21]. Exogenous inputs and performance outputs are not
     touched (that would change ‖F_l‖∞). Returns the scaled matrices and (t, s_u, s_y).
     """
-    n = a.shape[0]
     m1 = b.shape[1] - ncon
     p1 = c.shape[0] - nmeas
-    t = np.ones(n)
-    if n:
-        aa, bb, cc = np.abs(a), np.abs(b), np.abs(c)
-        for _ in range(30):
-            at = aa * (t[None, :] / t[:, None])
-            r = np.sqrt(np.sum((at - np.diag(np.diag(at))) ** 2, axis=1) + np.sum((bb / t[:, None]) ** 2, axis=1))
-            col = np.sqrt(np.sum((at - np.diag(np.diag(at))) ** 2, axis=0) + np.sum((cc * t[None, :]) ** 2, axis=0))
-            f = _pow2(np.sqrt(np.where(col > 0, r / np.where(col > 0, col, 1.0), 1.0)))
-            f = np.where((r > 0) & (col > 0), f, 1.0)
-            if np.all(f == 1.0):
-                break
-            t = t * f
-    a = a * (t[None, :] / t[:, None])
-    b = b / t[:, None]
-    c = c * t[None, :]
+    t = _ss.balance_states(a, b, c)
+    a, b, c = _ss.apply_state_scaling(a, b, c, t)
     b2n = np.sqrt(np.sum(b[:, m1:] ** 2, axis=0) + np.sum(d[:p1, m1:] ** 2, axis=0))
     c2n = np.sqrt(np.sum(c[p1:] ** 2, axis=1) + np.sum(d[p1:, :m1] ** 2, axis=1))
-    su = 1.0 / _pow2(b2n)
-    sy = 1.0 / _pow2(c2n)
+    su = 1.0 / _ss._pow2(b2n)
+    sy = 1.0 / _ss._pow2(c2n)
     b = b.copy()
     c = c.copy()
     d = d.copy()
