@@ -1,3 +1,4 @@
+import os
 import time
 
 import numpy as np
@@ -120,6 +121,7 @@ def test_compare_images_levelling_options():
     assert compare_images(truth, truth).correlation == pytest.approx(1.0)
 
 
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="timing needs the compiled kernel")
 def test_binning_a_million_samples_is_fast():
     n = 1_000_000
     x = rng.uniform(0, 1e-6, n)
@@ -144,3 +146,18 @@ def test_render_png_files(tmp_path):
         assert head == b"\x89PNG\r\n\x1a\n" and f.stat().st_size > 5000
     current = ScanImage(data=img.data * 1e-3, xreal=img.xreal, yreal=img.yreal, units_z="A")
     render_image_png(current, tmp_path / "cur.png")
+
+
+def test_raster_rows_are_the_scan_lines_in_order():
+    r = Raster(width=1e-6, height=2e-6, lines=10, line_rate=10.0, step_fraction=0.3)
+    p = r.sample(r.time_grid(1e-4))
+    plane = Plane(slope_x=1e-3, slope_y=4e-3)
+    imgs = reconstruct_raster(r, p, plane.height(p.x, p.y), nx=50)
+    # rows centred on the lines; y during the steps blurs only the first/last columns
+    truth = surface_image(plane, imgs.trace.grid)
+    # the y step (15 % of the period each side of the line boundary) ends at x = 30 % of the width
+    np.testing.assert_allclose(imgs.trace.data[:, 16:], truth.data[:, 16:], atol=2e-12)
+    np.testing.assert_allclose(imgs.retrace.data[:, 16:], truth.data[:, 16:], atol=2e-12)
+    assert compare_images(imgs.trace, truth, level="none").rms_error_percent < 2.0
+    _, yc = imgs.trace.grid.centers()
+    np.testing.assert_allclose(yc, r.line_positions(), atol=1e-15)
