@@ -90,7 +90,7 @@ def uncertainty_coverage(w_i, gain_min: float, gain_max: float, delay_max: float
     ths = np.linspace(0.0, delay_max, n_delay)
     rel = np.abs(ks[None, :, None] * np.exp(-1j * omega[:, None, None] * ths[None, None, :]) / kbar - 1.0)
     worst = rel.reshape(omega.size, -1).max(axis=1)
-    mag = np.abs(np.asarray(control.frequency_response(w_i, omega).fresp)).reshape(-1)
+    mag = np.abs(np.asarray(control.frequency_response(w_i, omega).frdata)).reshape(-1)
     return float(np.min(mag / np.maximum(worst, 1e-300)))
 
 

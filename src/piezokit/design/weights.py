@@ -178,5 +178,5 @@ def weight_gains(w, omega: np.ndarray | None = None) -> tuple[float, float]:
     if omega is None:
         omega = np.array([1e-8, 1e12])
     resp = control.frequency_response(w, omega)
-    mag = np.abs(np.asarray(resp.fresp)).reshape(-1)
+    mag = np.abs(np.asarray(resp.frdata)).reshape(-1)
     return float(mag[0]), float(mag[-1])

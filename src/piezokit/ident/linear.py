@@ -1,0 +1,355 @@
+"""Identification of linear dynamics: step response, PRBS, ARX/ARMAX, fit and residual checks.
+
+* :func:`fit_step_second_order` — K, ω_n, ξ of :math:`K\\omega_n^2/(s^2 + 2\\xi\\omega_n s +
+  \\omega_n^2)` from a step response (seed 001 §III-B finds K = 0.93, ω_n = 6101 rad/s,
+  ξ = 0.02 for Y_RH → Y): start from the log decrement and the damped period, refine by
+  least squares on the analytic step response.
+* :func:`prbs` — maximum-length pseudo-random binary sequence (seed 002 §3.1.1 identifies with
+  PRBS).
+* :func:`fit_arx` (linear least squares) and :func:`fit_armax` (prediction-error
+  minimization with :func:`scipy.optimize.least_squares`, started from ARX).
+* :func:`fit_percent`, :func:`residual_whiteness`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.optimize as so
+import scipy.signal as sig
+
+from piezokit import _validate as V
+from piezokit.errors import IdentificationError, ParameterError
+
+
+def fit_percent(y, yhat) -> float:
+    """Normalized fit 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖), % (100 is perfect)."""
+    y = np.asarray(y, dtype=float)
+    yhat = np.asarray(yhat, dtype=float)
+    den = np.linalg.norm(y - y.mean())
+    if den == 0:
+        raise IdentificationError("fit_percent: the measured signal is constant")
+    return float(100.0 * (1.0 - np.linalg.norm(y - yhat) / den))
+
+
+@dataclass(frozen=True)
+class WhitenessTest:
+    """Autocorrelation test of residuals.
+
+    Attributes
+    ----------
+    autocorrelation : ndarray
+        Normalized autocorrelation at lags 1 … max_lag.
+    bound : float
+        99 % confidence bound 2.58/√N.
+    fraction_inside : float
+        Fraction of lags inside ±bound.
+    white : bool
+        fraction_inside ≥ 0.95 (at most 1 lag in 20 outside, as expected from chance).
+    """
+
+    autocorrelation: np.ndarray
+    bound: float
+    fraction_inside: float
+    white: bool
+
+
+def residual_whiteness(e, max_lag: int = 25) -> WhitenessTest:
+    """Whiteness test on residuals (lags 1 … ``max_lag``)."""
+    e = V.finite_array("e", e, min_len=max_lag + 2)
+    e = e - e.mean()
+    n = e.size
+    r0 = float(e @ e)
+    if r0 == 0:
+        raise IdentificationError("residual_whiteness: residuals are identically zero")
+    ac = np.array([float(e[k:] @ e[:-k]) / r0 for k in range(1, max_lag + 1)])
+    bound = 2.58 / math.sqrt(n)
+    frac = float(np.mean(np.abs(ac) <= bound))
+    return WhitenessTest(ac, bound, frac, frac >= 0.95)
+
+
+@dataclass(frozen=True)
+class SecondOrderFit:
+    """Second-order model fitted to a step response.
+
+    Attributes
+    ----------
+    gain : float
+        Static gain K (output unit per input unit).
+    omega_n : float
+        Natural frequency ω_n, rad/s.
+    zeta : float
+        Damping ratio ξ.
+    fit_percent : float
+        Normalized fit of the model step response, %.
+    residuals : ndarray
+        y − ŷ.
+    """
+
+    gain: float
+    omega_n: float
+    zeta: float
+    fit_percent: float
+    residuals: np.ndarray
+
+    def to_tf(self) -> control.TransferFunction:
+        """K ω_n² / (s² + 2ξω_n s + ω_n²)."""
+        w = self.omega_n
+        return control.tf([self.gain * w * w], [1.0, 2 * self.zeta * w, w * w])
+
+
+def _step2(t, k, w, z):
+    if z < 1:
+        wd = w * math.sqrt(1 - z * z)
+        phi = math.acos(z)
+        return k * (1 - np.exp(-z * w * t) * np.sin(wd * t + phi) / math.sqrt(1 - z * z))
+    # overdamped / critical: use the generic response
+    sys = control.tf([k * w * w], [1.0, 2 * z * w, w * w])
+    return np.asarray(control.step_response(sys, t).outputs).reshape(-1)
+
+
+def fit_step_second_order(t, y, step: float = 1.0, t0: float = 0.0) -> SecondOrderFit:
+    """Fit K, ω_n, ξ to the response y(t) to a step of height ``step`` applied at ``t0``.
+
+    Initial guess: K from the mean of the last 10 % of samples; ξ from the logarithmic
+    decrement of successive peaks (or from the overshoot if one peak only); ω_d from the
+    peak spacing. Then :func:`scipy.optimize.least_squares` on the analytic response.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Time (s, increasing) and response samples.
+    step : float
+        Step height (input unit).
+    t0 : float
+        Step time, s.
+
+    Raises
+    ------
+    IdentificationError
+        If the response is flat or the fit fails.
+    """
+    t = V.time_vector("t", t, min_len=20)
+    y = V.finite_array("y", y, min_len=20)
+    V.same_length(t=t, y=y)
+    u = V.real("step", step)
+    if u == 0:
+        raise ParameterError("step: expected a non-zero step height")
+    m = t >= t0
+    tt = t[m] - t0
+    yy = y[m] / u
+    k0 = float(np.mean(yy[-max(3, yy.size // 10):]))
+    if abs(k0) < 1e-300 or np.ptp(yy) == 0:
+        raise IdentificationError("fit_step_second_order: the response is flat")
+    d = yy / k0 - 1.0
+    peaks, _ = sig.find_peaks(d, prominence=0.02 * max(np.max(np.abs(d)), 1e-12))
+    peaks = peaks[d[peaks] > 0]
+    if peaks.size >= 2:
+        delta = math.log(d[peaks[0]] / d[peaks[1]])
+        z0 = delta / math.sqrt(4 * math.pi**2 + delta**2)
+        wd = 2 * math.pi / (tt[peaks[1]] - tt[peaks[0]])
+    elif peaks.size == 1:
+        mp = max(d[peaks[0]], 1e-6)
+        ln = math.log(mp)
+        z0 = -ln / math.sqrt(math.pi**2 + ln * ln)
+        wd = math.pi / max(tt[peaks[0]], 1e-300)
+    else:
+        z0 = 0.9
+        i63 = int(np.argmax(yy / k0 >= 0.63))
+        wd = 2.0 / max(tt[i63], tt[1])
+    z0 = min(max(z0, 1e-4), 0.99)
+    w0 = wd / math.sqrt(1 - z0 * z0)
+
+    def res(p):
+        return _step2(tt, p[0], p[1] * w0, p[2]) - yy
+
+    try:
+        sol = so.least_squares(res, [k0, 1.0, z0], bounds=([-np.inf, 0.2, 1e-5], [np.inf, 5.0, 0.999]),
+                               x_scale=[abs(k0), 0.1, max(z0, 0.01)])
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise IdentificationError(f"fit_step_second_order: least squares failed ({exc})") from None
+    k, wr, z = sol.x
+    yhat = _step2(tt, k, wr * w0, z)
+    return SecondOrderFit(float(k), float(wr * w0), float(z), fit_percent(yy, yhat),
+                          (yy - yhat) * u)
+
+
+def prbs(n_samples: int, *, order: int = 10, amplitude: float = 1.0, hold: int = 1,
+         seed: int = 1) -> np.ndarray:
+    """Maximum-length PRBS of ±amplitude from a Fibonacci LFSR.
+
+    Parameters
+    ----------
+    n_samples : int
+        Output length.
+    order : int
+        LFSR length n (period 2ⁿ − 1), 3 ≤ n ≤ 16.
+    amplitude : float
+        Level (the signal takes ±amplitude).
+    hold : int
+        Samples each bit is held (shifts the spectrum to lower frequencies).
+    seed : int
+        Non-zero initial register state.
+    """
+    taps = {3: (3, 2), 4: (4, 3), 5: (5, 3), 6: (6, 5), 7: (7, 6), 8: (8, 6, 5, 4), 9: (9, 5),
+            10: (10, 7), 11: (11, 9), 12: (12, 11, 10, 4), 13: (13, 12, 11, 8), 14: (14, 13, 12, 2),
+            15: (15, 14), 16: (16, 15, 13, 4)}
+    n = V.integer("n_samples", n_samples, minimum=1)
+    order = V.integer("order", order, minimum=3)
+    if order not in taps:
+        raise ParameterError(f"order: expected 3..16, got {order}")
+    hold = V.integer("hold", hold, minimum=1)
+    state = V.integer("seed", seed, minimum=1) % (1 << order) or 1
+    nbits = -(-n // hold)
+    bits = np.empty(nbits)
+    for i in range(nbits):
+        bit = 0
+        for tp in taps[order]:
+            bit ^= (state >> (tp - 1)) & 1
+        bits[i] = state & 1
+        state = ((state << 1) | bit) & ((1 << order) - 1)
+    return V.positive("amplitude", amplitude) * (2 * np.repeat(bits, hold)[:n] - 1)
+
+
+@dataclass(frozen=True)
+class LinearModelFit:
+    """ARX / ARMAX model A(q) y = q^{-nk} B(q) u + C(q) e.
+
+    Attributes
+    ----------
+    a : ndarray
+        [1, a_1, …, a_na].
+    b : ndarray
+        [b_0, …, b_{nb−1}] (applied after the delay nk).
+    c : ndarray
+        [1, c_1, …, c_nc] ([1] for ARX).
+    nk : int
+        Input delay, samples.
+    dt : float
+        Sample time, s.
+    fit_percent : float
+        Simulation fit (model driven by u only), %.
+    residuals : ndarray
+        One-step prediction errors.
+    whiteness : WhitenessTest
+        Residual autocorrelation test.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    nk: int
+    dt: float
+    fit_percent: float
+    residuals: np.ndarray
+    whiteness: WhitenessTest
+
+    def to_tf(self) -> control.TransferFunction:
+        """Discrete transfer function q^{-nk} B/A (dt = sample time)."""
+        num = np.concatenate([np.zeros(self.nk), self.b])
+        den = self.a
+        L = max(num.size, den.size)
+        return control.tf(np.pad(num, (0, L - num.size)), np.pad(den, (0, L - den.size)), self.dt)
+
+    def simulate(self, u) -> np.ndarray:
+        """Output of the deterministic part q^{-nk}B/A for input u."""
+        num = np.concatenate([np.zeros(self.nk), self.b])
+        return sig.lfilter(num, self.a, np.asarray(u, dtype=float))
+
+
+def _check_io(u, y, na, nb, nk):
+    u = V.finite_array("u", u, min_len=10)
+    y = V.finite_array("y", y, min_len=10)
+    V.same_length(u=u, y=y)
+    na = V.integer("na", na, minimum=0)
+    nb = V.integer("nb", nb, minimum=1)
+    nk = V.integer("nk", nk, minimum=0)
+    if u.size <= 3 * (na + nb + nk):
+        raise DataErrorShort(u.size, na + nb)
+    return u, y, na, nb, nk
+
+
+class DataErrorShort(IdentificationError):
+    """Too few samples for the model order."""
+
+    def __init__(self, n, npar):
+        super().__init__(f"u, y: {n} samples are too few for {npar} parameters")
+
+
+def _regressors(u, y, na, nb, nk):
+    n = u.size
+    start = max(na, nb + nk - 1)
+    rows = n - start
+    phi = np.empty((rows, na + nb))
+    for i in range(na):
+        phi[:, i] = -y[start - 1 - i: n - 1 - i]
+    for j in range(nb):
+        phi[:, na + j] = u[start - nk - j: n - nk - j]
+    return phi, y[start:], start
+
+
+def _finish(a, b, c, nk, dt, u, y, e):
+    num = np.concatenate([np.zeros(nk), b])
+    ysim = sig.lfilter(num, a, u)
+    return LinearModelFit(a, b, c, nk, dt, fit_percent(y, ysim), e,
+                          residual_whiteness(e, min(25, e.size // 4)))
+
+
+def fit_arx(u, y, na: int, nb: int, nk: int = 1, dt: float = 1.0) -> LinearModelFit:
+    """ARX model A(q) y = q^{-nk} B(q) u + e by linear least squares.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output samples.
+    na, nb, nk : int
+        Orders of A and B and the input delay.
+    dt : float
+        Sample time, s.
+    """
+    u, y, na, nb, nk = _check_io(u, y, na, nb, nk)
+    phi, target, start = _regressors(u, y, na, nb, nk)
+    theta, *_ = np.linalg.lstsq(phi, target, rcond=None)
+    a = np.concatenate([[1.0], theta[:na]])
+    b = theta[na:]
+    e = target - phi @ theta
+    return _finish(a, b, np.ones(1), nk, V.positive("dt", dt), u, y, e)
+
+
+def fit_armax(u, y, na: int, nb: int, nc: int, nk: int = 1, dt: float = 1.0) -> LinearModelFit:
+    """ARMAX model A y = q^{-nk} B u + C e by prediction-error minimization.
+
+    The one-step predictor error is :math:`\\varepsilon = (A y - q^{-nk} B u) / C`; its sum of
+    squares is minimized with :func:`scipy.optimize.least_squares` from the ARX estimate
+    (c = 0). C is kept minimum phase by reflecting roots outside the unit circle.
+    """
+    u, y, na, nb, nk = _check_io(u, y, na, nb, nk)
+    nc = V.integer("nc", nc, minimum=0)
+    arx = fit_arx(u, y, na, nb, nk, dt)
+
+    def split(p):
+        return (np.concatenate([[1.0], p[:na]]), p[na:na + nb],
+                np.concatenate([[1.0], p[na + nb:]]))
+
+    def resid(p):
+        a, b, c = split(p)
+        num = np.concatenate([np.zeros(nk), b])
+        v = sig.lfilter(a, [1.0], y) - sig.lfilter(num, [1.0], u)
+        return sig.lfilter([1.0], c, v)
+
+    p0 = np.concatenate([arx.a[1:], arx.b, np.zeros(nc)])
+    try:
+        sol = so.least_squares(resid, p0, method="lm" if p0.size <= u.size else "trf")
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise IdentificationError(f"fit_armax: prediction-error minimization failed ({exc})") from None
+    a, b, c = split(sol.x)
+    if nc:
+        r = np.roots(c)
+        r = np.where(np.abs(r) > 1, 1 / np.conj(r), r)
+        c = np.real(np.poly(r))
+    p = np.concatenate([a[1:], b, c[1:]])
+    e = resid(p)
+    return _finish(a, b, c, nk, V.positive("dt", dt), u, y, e)
