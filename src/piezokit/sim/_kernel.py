@@ -9,8 +9,15 @@ kernel allocates nothing per step and calls no Python. One step k (time k·dt) h
 2. state updates of the units that have them at the plant step (linear systems, delays),
    with the inputs of step k held over [k dt, (k+1) dt) (ZOH).
 
-Layout of a linear unit in ``fp`` (n states, m inputs, p outputs), stored transposed so that the
-inner loops run over contiguous memory: ``A^T`` (n×n), ``B^T`` (m×n), ``C^T`` (n×p), ``D^T`` (m×p).
+Layouts in ``fp`` (n states, m inputs, p outputs), stored transposed so that the inner loops
+run over contiguous memory (and compile to SIMD code):
+
+- ``LTI`` (a merged continuous group; its outputs never depend on the current input): the
+  augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u`` as ``[A_d; C A_d]^T`` (n×(n+p))
+  and ``[B_d; C B_d]^T`` (m×(n+p)); the state holds ``[x; y]``, so the output phase is a copy.
+- ``LTI_VIEW`` (an output of a group with direct feedthrough): ``C^T`` (n×p), ``D^T`` (m×p),
+  reading the state of its group.
+- ``LTI_SAMPLED``: ``A^T`` (n×n), ``B^T`` (m×n), ``C^T`` (n×p), ``D^T`` (m×p).
 """
 
 from __future__ import annotations
@@ -35,51 +42,59 @@ _BOUC_WEN = K.BOUC_WEN
 _LTI_VIEW = K.LTI_VIEW
 
 
+# The helpers index with unsigned integers: numba then omits the negative-index wrap-around
+# check, and LLVM vectorizes the inner loops (measured: 3x faster than signed offsets, and
+# 5x faster than slicing 2-D views, whose reference counting dominates small systems).
+
 @njit(cache=True)
 def _lti_output(fp, c0, n, m, p, x, xo, u, sig, so):
-    """sig[so:so+p] = C x + D u, with C^T (n×p) at fp[c0:] followed by D^T (m×p).
-
-    The matrices are taken as 2-D views so that every index is a non-negative loop variable:
-    the inner loops then compile to SIMD code (no wrap-around checks on computed offsets).
-    """
-    ct = fp[c0:c0 + n * p].reshape((n, p))
-    dt_ = fp[c0 + n * p:c0 + n * p + m * p].reshape((m, p))
-    xs = x[xo:xo + n]
-    ys = sig[so:so + p]
-    for i in range(p):
-        ys[i] = 0.0
-    for j in range(n):
-        xj = xs[j]
-        row = ct[j]
-        for i in range(p):
-            ys[i] += row[i] * xj
-    for j in range(m):
+    """sig[so:so+p] = C x + D u, with C^T (n×p) at fp[c0:] followed by D^T (m×p)."""
+    up = np.uint64(p)
+    uc = np.uint64(c0)
+    ux = np.uint64(xo)
+    us = np.uint64(so)
+    d0 = uc + np.uint64(n) * up
+    for i in range(up):
+        sig[us + i] = 0.0
+    for j in range(np.uint64(n)):
+        xj = x[ux + j]
+        base = uc + j * up
+        for i in range(up):
+            sig[us + i] += fp[base + i] * xj
+    for j in range(np.uint64(m)):
         uj = u[j]
-        row = dt_[j]
-        for i in range(p):
-            ys[i] += row[i] * uj
+        base = d0 + j * up
+        for i in range(up):
+            sig[us + i] += fp[base + i] * uj
 
 
 @njit(cache=True)
 def _lti_update(fp, fo, n, m, x, xo, u, xn):
     """x[xo:xo+n] = A x + B u, with A^T (n×n) at fp[fo:] followed by B^T (m×n); xn scratch."""
-    at = fp[fo:fo + n * n].reshape((n, n))
-    bt = fp[fo + n * n:fo + n * n + m * n].reshape((m, n))
-    xs = x[xo:xo + n]
-    for i in range(n):
+    _lti_update_aug(fp, fo, n, n, m, x, xo, u, xn)
+
+
+@njit(cache=True)
+def _lti_update_aug(fp, fo, n, na, m, x, xo, u, xn):
+    """x[xo:xo+na] = [A; CA] x[xo:xo+n] + [B; CB] u, transposed blocks (n×na), (m×na) at fp[fo:]."""
+    una = np.uint64(na)
+    uf = np.uint64(fo)
+    ux = np.uint64(xo)
+    for i in range(una):
         xn[i] = 0.0
-    for j in range(n):
-        xj = xs[j]
-        row = at[j]
-        for i in range(n):
-            xn[i] += row[i] * xj
-    for j in range(m):
+    for j in range(np.uint64(n)):
+        xj = x[ux + j]
+        base = uf + j * una
+        for i in range(una):
+            xn[i] += fp[base + i] * xj
+    b0 = uf + np.uint64(n) * una
+    for j in range(np.uint64(m)):
         uj = u[j]
-        row = bt[j]
-        for i in range(n):
-            xn[i] += row[i] * uj
-    for i in range(n):
-        xs[i] = xn[i]
+        base = b0 + j * una
+        for i in range(una):
+            xn[i] += fp[base + i] * uj
+    for i in range(una):
+        x[ux + i] = xn[i]
 
 
 @njit(cache=True)
@@ -100,6 +115,11 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
     nu = order.shape[0]
     npr = probe_idx.shape[0]
     row = 0
+    # phase counters instead of a modulo per step (an integer division costs ~30 ns)
+    phase = np.empty(nu, np.int64)
+    for b in range(nu):
+        phase[b] = k0 % period[b]
+    log_phase = k0 % log_every
     for k in range(k0, k1):
         # ---- phase 1: outputs in topological order
         for q in range(nu):
@@ -118,16 +138,17 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                     sig[so + i] = src_data[base + i]
             elif kd == _LTI:
                 n = ip[po]
-                m = ip[po + 1]
-                _gather(in_idx, io, ni, sig, scratch_u)
-                _lti_output(fp, fo + n * n + m * n, n, m, no, x, xo, scratch_u, sig, so)
+                for i in range(no):
+                    sig[so + i] = x[xo + n + i]
             elif kd == _LTI_VIEW:
                 n = ip[po]
                 m = ip[po + 1]
                 _gather(in_idx, io, ni, sig, scratch_u)
                 _lti_output(fp, fo, n, m, no, x, xo, scratch_u, sig, so)
             elif kd == _LTI_SAMPLED:
-                if k % period[b] == 0:
+                ph = phase[b]
+                phase[b] = ph + 1 if ph + 1 < period[b] else 0
+                if ph == 0:
                     n = ip[po]
                     m = ip[po + 1]
                     _gather(in_idx, io, ni, sig, scratch_u)
@@ -173,10 +194,13 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 if not math.isfinite(sig[so + i]):
                     return 1, k, b
         # ---- logging
-        if k % log_every == 0:
+        if log_phase == 0:
             for i in range(npr):
                 log[row, i] = sig[probe_idx[i]]
             row += 1
+        log_phase += 1
+        if log_phase == log_every:
+            log_phase = 0
         # ---- phase 2: state updates at the plant step
         for q in range(nu):
             b = order[q]
@@ -187,7 +211,7 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 if n > 0:
                     m = ip[po + 1]
                     _gather(in_idx, in_off[b], in_len[b], sig, scratch_u)
-                    _lti_update(fp, fp_off[b], n, m, x, x_off[b], scratch_u, scratch_x)
+                    _lti_update_aug(fp, fp_off[b], n, n + out_len[b], m, x, x_off[b], scratch_u, scratch_x)
             elif kd == _DELAY:
                 xo = x_off[b]
                 no = out_len[b]

@@ -290,9 +290,15 @@ def _merge_linear(members, wires, needed, dt):
     plain = [i for i in keep if not cur[i].any()]
     direct = [i for i in keep if cur[i].any()]
     m = len(ext)
+    c_plain = cg[plain]
+    a_aug = np.vstack([ad, c_plain @ ad])
+    b_aug = np.vstack([bd, c_plain @ bd])
+    fp_main = np.concatenate([np.ascontiguousarray(a_aug.T).ravel(), np.ascontiguousarray(b_aug.T).ravel()])
+    if nx == 0:  # a static group: its outputs all have feedthrough, or it has none
+        fp_main = np.zeros(0)
     main = Unit(name=label, members=mnames,
-                packed=Packed(kinds.LTI, _pack_lti(ad, bd, cg[plain], dg[plain]),
-                              np.array([nx, m, len(plain)], np.int64), np.zeros(nx), False),
+                packed=Packed(kinds.LTI, fp_main, np.array([nx, m, len(plain)], np.int64),
+                              np.zeros(nx + len(plain)), False),
                 inputs=ext, outputs=[y_keys[i] for i in plain],
                 feedthrough=np.zeros((len(plain), m), bool), continuous=(ag, bg, cg[keep], dg[keep]))
     units = [main]
