@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "piezokit.cli.run",
     "piezokit.cli.fit",
     "piezokit.cli.design",
+    "piezokit.cli.reproduce",
 )
 
 for _name in COMMAND_MODULES:

@@ -5,7 +5,7 @@ Build a :class:`Diagram` from blocks, wire typed ports, :meth:`Diagram.build` it
 """
 
 from piezokit.sim.blocks import (
-    LTI, BoucWen, DeadZone, Delay, Gain, Quantizer, Saturation, Sine, Source, Step, Sum,
+    LTI, BoucWen, DeadZone, Delay, Gain, Hysteresis, Quantizer, Saturation, Sine, Source, Step, Sum,
     Tunneling, WhiteNoise,
 )
 from piezokit.sim.compile import CompiledDiagram
@@ -13,7 +13,7 @@ from piezokit.sim.diagram import Diagram, zoh
 from piezokit.sim.result import SimulationResult, SimulationState
 
 __all__ = [
-    "LTI", "BoucWen", "CompiledDiagram", "DeadZone", "Delay", "Diagram", "Gain", "Quantizer",
+    "LTI", "BoucWen", "CompiledDiagram", "DeadZone", "Delay", "Diagram", "Gain", "Hysteresis", "Quantizer",
     "Saturation", "SimulationResult", "SimulationState", "Sine", "Source", "Step", "Sum",
     "Tunneling", "WhiteNoise", "zoh",
 ]

@@ -28,6 +28,8 @@ import numpy as np
 from numba import njit
 
 from piezokit.hysteresis import _bouc_wen_kernel as _bw
+from piezokit.hysteresis import _play_kernel as _pk
+from piezokit.hysteresis import _preisach_kernel as _prk
 from piezokit.sim import kinds as K
 
 _SOURCE = K.SOURCE
@@ -40,6 +42,29 @@ _TUNNELING = K.TUNNELING
 _DELAY = K.DELAY
 _BOUC_WEN = K.BOUC_WEN
 _LTI_VIEW = K.LTI_VIEW
+_OPERATOR = K.OPERATOR
+
+
+@njit(cache=True)
+def _operator(sub, fp, ip, state, u, dt):
+    """Dispatch to the operator models of piezokit.hysteresis (codes of sim.blocks.OPERATOR_CODES)."""
+    if sub == 1:
+        return _pk.pi_step(fp, ip, state, u, dt)
+    elif sub == 2:
+        return _pk.mpi_step(fp, ip, state, u, dt)
+    elif sub == 3:
+        return _pk.mpi_inverse_step(fp, ip, state, u, dt)
+    elif sub == 4:
+        return _pk.rdpi_step(fp, ip, state, u, dt)
+    elif sub == 5:
+        return _pk.rdpi_inverse_step(fp, ip, state, u, dt)
+    elif sub == 6:
+        return _prk.preisach_step(fp, ip, state, u, dt)
+    elif sub == 7:
+        return _prk.creep_step(fp, ip, state, u, dt)
+    elif sub == 8:
+        return _bw.compensator_step(fp, ip, state, u, dt)
+    return np.nan
 
 
 # The helpers index with unsigned integers: numba then omits the negative-index wrap-around
@@ -189,6 +214,12 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 x[xo] = xh
                 x[xo + 1] = v
                 sig[so] = _bw.output(fp, fo, xh, v)
+            elif kd == _OPERATOR:
+                nfp = ip[po + 1]
+                nip = ip[po + 2]
+                ns = ip[po + 3]
+                sig[so] = _operator(ip[po], fp[fo:fo + nfp], ip[po + 4:po + 4 + nip],
+                                    x[xo:xo + ns], sig[in_idx[io]], dt)
             # divergence check of this unit's outputs
             for i in range(no):
                 if not math.isfinite(sig[so + i]):

@@ -481,4 +481,48 @@ class BoucWen(NonlinearBlock):
                       np.zeros(2), True)
 
 
+#: Operator models the kernel knows: dataclass name -> sub-kind code (see _kernel.run).
+OPERATOR_CODES = {
+    "PIParams": 1, "MPIParams": 2, "MPIInverseParams": 3, "RDPIParams": 4,
+    "RDPIInverseParams": 5, "PreisachParams": 6, "CreepParams": 7, "BoucWenCompensator": 8,
+}
+
+
+class Hysteresis(NonlinearBlock):
+    """A discrete hysteresis or creep operator of :mod:`piezokit.hysteresis` as an engine block.
+
+    Accepts the parameter dataclasses of the PI model and its inverse (``PIParams``; the exact
+    inverse is ``params.inverse()``), the modified PI and its inverse, the rate-dependent PI
+    and its direct inverse, Preisach, the LTI creep operator, and the seed 000 eq 16 Bouc-Wen
+    compensator. The operator memory starts as ``model.engine_spec(u0)`` gives it (a first
+    input ``u0``); ``dt`` passed to rate-dependent models is the plant step.
+
+    Parameters
+    ----------
+    model : dataclass of piezokit.hysteresis
+        The operator.
+    name : str
+        Block name.
+    u0 : float
+        Input the memory is initialised for (default 0: the virgin state).
+    """
+
+    def __init__(self, model, name: str, *, u0: float = 0.0, unit: str = "") -> None:
+        code = OPERATOR_CODES.get(type(model).__name__)
+        if code is None or not hasattr(model, "engine_spec"):
+            raise ParameterError(f"model: expected one of {', '.join(OPERATOR_CODES)}, got {type(model).__name__}")
+        self.model = model
+        self.code = code
+        self.u0 = V.real("u0", u0)
+        super().__init__(name, (1,), (1,), unit=unit)
+
+    def pack(self, dt):
+        fp, ip, st = self.model.engine_spec(self.u0)
+        fp = np.ascontiguousarray(fp, np.float64)
+        ip = np.ascontiguousarray(ip, np.int64)
+        st = np.ascontiguousarray(st, np.float64)
+        head = np.array([self.code, len(fp), len(ip), len(st)], np.int64)
+        return Packed(kinds.OPERATOR, fp, np.concatenate([head, ip]), st.copy(), True)
+
+
 BlockFactory = Callable[..., Block]

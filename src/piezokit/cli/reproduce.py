@@ -1,0 +1,46 @@
+"""``piezokit reproduce CASE``: run a case study end to end and print ours beside the paper's.
+
+Each case module listed in :data:`CASES` exposes
+``reproduce(out_dir: Path, *, as_json: bool) -> dict`` which runs the case, writes its report
+into ``out_dir`` and returns the JSON-ready result (printed with ``--json``; otherwise the case
+prints its own tables).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from piezokit.cli._common import fail, one_line_errors, print_json
+
+#: case name -> module with ``reproduce(out_dir, *, as_json)``.
+CASES = {
+    "stm": "piezokit.cases.stm.reproduce",
+    "cantilever": "piezokit.cases.cantilever.reproduce",
+}
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``reproduce`` command to ``app``."""
+
+    @app.command("reproduce")
+    @one_line_errors
+    def reproduce_cmd(
+        case: str = typer.Argument(..., help=f"Case study: {', '.join(CASES)}."),
+        as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
+        out: Optional[Path] = typer.Option(None, "--out", help="Report folder (default: runs/reproduce-<case>)."),
+    ) -> None:
+        """Reproduce a seed paper's case study; write its report and print ours beside the paper's."""
+        import importlib
+
+        if case not in CASES:
+            fail(f"unknown case {case!r}; cases: {', '.join(CASES)}")
+        try:
+            mod = importlib.import_module(CASES[case])
+        except ModuleNotFoundError as exc:
+            fail(f"case {case!r} is not available in this version ({exc.name} missing)")
+        result = mod.reproduce(out or Path("runs") / f"reproduce-{case}", as_json=as_json)
+        if as_json:
+            print_json(result)
