@@ -19,6 +19,7 @@ import numpy as np
 from piezokit import dynamics as dyn
 from piezokit import sim
 from piezokit.cases import single_axis
+from piezokit.sim import kinds as sim_kinds
 
 
 def python_control_loop(sc: single_axis.Scenario) -> control.InterconnectedSystem:
@@ -59,11 +60,15 @@ def bench_default(sc: single_axis.Scenario) -> dict:
     pc = control.input_output_response(sysc, t, r)
     t_pc = time.perf_counter() - t0
     t0 = time.perf_counter()
+    medium = control.input_output_response(sysc, t, r, solve_ivp_kwargs=dict(rtol=1e-6, atol=1e-9))
+    t_medium = time.perf_counter() - t0
+    t0 = time.perf_counter()
     tight = control.input_output_response(sysc, t, r, solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-12, max_step=2e-6))
     t_tight = time.perf_counter() - t0
     rng = np.ptp(ours["z_ref"])
     return dict(
-        steps=len(t), t_ours=t_ours, t_pc=t_pc, t_tight=t_tight,
+        steps=len(t), t_ours=t_ours, t_pc=t_pc, t_tight=t_tight, t_medium=t_medium,
+        err_vs_medium=float(np.abs(ours["z_p"] - medium.outputs[1]).max() / rng),
         err_vs_default=float(np.abs(ours["z_p"] - pc.outputs[1]).max() / rng),
         err_vs_tight=float(np.abs(ours["z_p"] - tight.outputs[1]).max() / rng),
         default_vs_tight=float(np.abs(pc.outputs[1] - tight.outputs[1]).max() / rng),
@@ -133,7 +138,8 @@ def bench_forty(sample_rate: float, duration: float = 0.2) -> dict:
     t0 = time.perf_counter()
     m.simulate(duration, log_every=100)
     wall = time.perf_counter() - t0
-    return dict(states=m.n_states, wall=wall, rt_factor=duration / wall, steps_per_s=duration / 1e-6 / wall)
+    n_bw = int(np.count_nonzero(m.kind == sim_kinds.BOUC_WEN))
+    return dict(states=m.n_linear_states + n_bw, wall=wall, rt_factor=duration / wall, steps_per_s=duration / 1e-6 / wall)
 
 
 def main() -> None:
@@ -142,16 +148,19 @@ def main() -> None:
     print("== default single-axis loop: 50 ms at 1 us (%d steps)" % r["steps"])
     print(f"piezokit                     {r['t_ours'] * 1e3:9.1f} ms")
     print(f"input_output_response        {r['t_pc'] * 1e3:9.1f} ms   (default solve_ivp settings)")
+    print(f"input_output_response medium {r['t_medium'] * 1e3:9.1f} ms   (rtol 1e-6, atol 1e-9)")
     print(f"input_output_response tight  {r['t_tight'] * 1e3:9.1f} ms   (rtol 1e-9, max_step 2 us)")
     print(f"speed-up vs default          {r['t_pc'] / r['t_ours']:9.0f} x")
+    print(f"speed-up vs medium           {r['t_medium'] / r['t_ours']:9.0f} x")
     print(f"speed-up vs tight            {r['t_tight'] / r['t_ours']:9.0f} x")
     print(f"max |z_ours - z_default| / range = {r['err_vs_default']:.2e}")
+    print(f"max |z_ours - z_medium|  / range = {r['err_vs_medium']:.2e}")
     print(f"max |z_ours - z_tight|   / range = {r['err_vs_tight']:.2e}")
     print(f"max |z_default - z_tight| / range = {r['default_vs_tight']:.2e}")
     for fs, label in ((0.0, "analog controller (one merged 40-state system)"),
                       (25e3, "digital controller at 25 kHz")):
         f = bench_forty(fs)
-        print(f"== 40-state loop, {label}: {f['states']} states")
+        print(f"== {f['states']}-state loop, {label}")
         print(f"  0.2 s simulated in {f['wall']:.3f} s: {f['rt_factor']:.2f}x real time, "
               f"{f['steps_per_s'] / 1e6:.2f} M steps/s")
 

@@ -165,8 +165,14 @@ class CompiledDiagram:
 
     @property
     def n_states(self) -> int:
-        """Total number of state variables (linear and nonlinear)."""
+        """Length of the state vector (linear states, held outputs, operator memories, buffers)."""
         return int(self.x0.shape[0])
+
+    @property
+    def n_linear_states(self) -> int:
+        """Number of states of the linear systems (continuous groups and sampled systems)."""
+        lin = (self.kind == kinds.LTI) | (self.kind == kinds.LTI_SAMPLED)
+        return int(sum(self.ip[self.ip_off[i]] for i in np.flatnonzero(lin)))
 
     def initial_state(self) -> SimulationState:
         """The state of a diagram at rest (all states and held outputs zero, step 0)."""
