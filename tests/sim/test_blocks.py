@@ -83,3 +83,16 @@ def test_sine_step_and_table_sources():
     np.testing.assert_allclose(r["s2"], 1.5 * (t >= 2e-3 - 1e-15))
     np.testing.assert_allclose(r["s3"], np.interp(t, [0, 0.01], [0, 5]))
     np.testing.assert_allclose(r["s4"], np.column_stack([t, -t]))
+
+
+def test_scan_trajectory_as_source():
+    from piezokit.scan import Raster
+
+    tr = Raster.seed000()
+    dt = 1e-4
+    d = sim.Diagram(dt)
+    s = d.add(sim.Source(tr, "ref", unit="m"))
+    d.probe(s.output, "xy")
+    r = d.build().simulate(0.05)
+    x, y = tr.reference(r.time)
+    np.testing.assert_allclose(r["xy"], np.column_stack([x, y]))

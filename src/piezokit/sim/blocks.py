@@ -243,7 +243,9 @@ class Source(SourceBlock):
 
     Parameters
     ----------
-    values : float, array_like, callable or (t, v) tuple
+    values : float, array_like, callable, (t, v) tuple or scan trajectory
+        - a scan trajectory of :mod:`piezokit.scan` (anything with ``reference(timepts)``
+          returning the x and y arrays): a width-2 source [x_ref, y_ref] (m);
         - a scalar or 1-D vector: constant;
         - a callable ``f(t)`` of the time vector, returning shape (n,) or (n, width);
         - a tuple ``(t_table, v_table)``: linear interpolation, held beyond the table;
@@ -251,6 +253,10 @@ class Source(SourceBlock):
     """
 
     def __init__(self, values, name: str, *, width: int | None = None, unit: str = "") -> None:
+        if hasattr(values, "reference") and callable(values.reference):
+            traj = values
+            values = lambda t: np.column_stack(traj.reference(t))  # noqa: E731
+            width = width or 2
         self.values = values
         if callable(values):
             w = width or 1
