@@ -124,6 +124,9 @@ def simulate_loop(plant, pid: PID, reference, sample_time: float, *, feedforward
         raise ParameterError("plant: expected a SISO system")
     gd = discretize(g, 1.0 / h, "zoh")
     a, b, c, d = _ss.abcd(gd)
+    if abs(d[0, 0]) > 0:
+        raise ParameterError("plant: expected a strictly proper plant (the sampled loop would "
+                             "be algebraic)")
     if isinstance(feedforward, (int, float)) and not isinstance(feedforward, bool):
         uff = float(feedforward) * r
     elif feedforward is None:
@@ -139,7 +142,7 @@ def simulate_loop(plant, pid: PID, reference, sample_time: float, *, feedforward
     e_prev = 0.0
     nsat = 0
     for k in range(r.size):
-        yk = float(c @ x) + float(d[0, 0]) * 0.0  # strictly causal: D enters after u
+        yk = float(c[0] @ x)
         e = r[k] - yk
         if pid.kd:
             deriv = (pid.tf * deriv + pid.kd * (e - e_prev)) / (pid.tf + h)
@@ -149,6 +152,6 @@ def simulate_loop(plant, pid: PID, reference, sample_time: float, *, feedforward
         integ += h * (pid.ki * e + pid.kaw * (us - v))
         e_prev = e
         u[k] = us
-        y[k] = yk + float(d[0, 0]) * us
+        y[k] = yk
         x = a @ x + b[:, 0] * us
     return LoopResult(np.arange(r.size) * h, r, y, u, uff, nsat / r.size)

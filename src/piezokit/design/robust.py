@@ -233,6 +233,23 @@ def _refine(fun, w1, w2, iters=60):
     return math.sqrt(w1 * w2)
 
 
+def _refine_peak(fun, w, vals, k: int = 5) -> float:
+    """Max of ``fun`` refined by bounded scalar search around the k largest grid maxima."""
+    import scipy.optimize as so
+
+    best = float(np.max(vals))
+    inner = np.nonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:]))[0] + 1
+    cand = list(inner[np.argsort(vals[inner])[::-1][:k]]) + [int(np.argmax(vals))]
+    for i in set(cand):
+        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        if hi <= lo:
+            continue
+        r = so.minimize_scalar(lambda x: -fun(x), bounds=(lo, hi), method="bounded",
+                               options={"xatol": 1e-10 * hi})
+        best = max(best, float(-r.fun))
+    return best
+
+
 def loop_margins(L, omega: np.ndarray | None = None) -> Margins:
     """Gain, phase and delay margins and sensitivity peaks of a SISO loop L = G K.
 
@@ -265,8 +282,8 @@ def loop_margins(L, omega: np.ndarray | None = None) -> Margins:
         acl = a - b @ c / (1.0 + d[0, 0])
         stable = _ss.is_stable(acl, dt)
     s = 1.0 / (1.0 + h)
-    ms = float(np.max(np.abs(s)))
-    mt = float(np.max(np.abs(h * s)))
+    ms = _refine_peak(lambda x: abs(1.0 / (1.0 + fr(x)[0])), w, np.abs(s))
+    mt = _refine_peak(lambda x: abs(fr(x)[0] / (1.0 + fr(x)[0])), w, np.abs(h * s))
     # phase crossovers: Im L = 0 with Re L < 0
     gms, wpcs = [], []
     im = h.imag
