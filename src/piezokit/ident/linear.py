@@ -47,13 +47,16 @@ class WhitenessTest:
         99 % confidence bound 2.58/√N.
     fraction_inside : float
         Fraction of lags inside ±bound.
+    p_value : float
+        Ljung-Box portmanteau p-value, :math:`Q = N(N+2)\sum_k r_k^2/(N-k) \sim \chi^2_{L}`.
     white : bool
-        fraction_inside ≥ 0.95 (at most 1 lag in 20 outside, as expected from chance).
+        p_value > 0.01 (whiteness not rejected at the 1 % level).
     """
 
     autocorrelation: np.ndarray
     bound: float
     fraction_inside: float
+    p_value: float
     white: bool
 
 
@@ -68,7 +71,12 @@ def residual_whiteness(e, max_lag: int = 25) -> WhitenessTest:
     ac = np.array([float(e[k:] @ e[:-k]) / r0 for k in range(1, max_lag + 1)])
     bound = 2.58 / math.sqrt(n)
     frac = float(np.mean(np.abs(ac) <= bound))
-    return WhitenessTest(ac, bound, frac, frac >= 0.95)
+    from scipy.stats import chi2
+
+    lags = np.arange(1, max_lag + 1)
+    q = n * (n + 2) * float(np.sum(ac**2 / (n - lags)))
+    pval = float(chi2.sf(q, max_lag))
+    return WhitenessTest(ac, bound, frac, pval, pval > 0.01)
 
 
 @dataclass(frozen=True)
@@ -114,9 +122,9 @@ def _step2(t, k, w, z):
 def fit_step_second_order(t, y, step: float = 1.0, t0: float = 0.0) -> SecondOrderFit:
     """Fit K, ω_n, ξ to the response y(t) to a step of height ``step`` applied at ``t0``.
 
-    Initial guess: K from the mean of the last 10 % of samples; ξ from the logarithmic
-    decrement of successive peaks (or from the overshoot if one peak only); ω_d from the
-    peak spacing. Then :func:`scipy.optimize.least_squares` on the analytic response.
+    Initial guess: K from the mean of the last 10 % of samples, ω_d from the spectral peak of
+    the oscillation; then :func:`scipy.optimize.least_squares` on the analytic response from
+    several initial damping ratios (0.005 … 0.8), keeping the lowest cost.
 
     Parameters
     ----------
@@ -145,32 +153,31 @@ def fit_step_second_order(t, y, step: float = 1.0, t0: float = 0.0) -> SecondOrd
     if abs(k0) < 1e-300 or np.ptp(yy) == 0:
         raise IdentificationError("fit_step_second_order: the response is flat")
     d = yy / k0 - 1.0
-    peaks, _ = sig.find_peaks(d, prominence=0.02 * max(np.max(np.abs(d)), 1e-12))
-    peaks = peaks[d[peaks] > 0]
-    if peaks.size >= 2:
-        delta = math.log(d[peaks[0]] / d[peaks[1]])
-        z0 = delta / math.sqrt(4 * math.pi**2 + delta**2)
-        wd = 2 * math.pi / (tt[peaks[1]] - tt[peaks[0]])
-    elif peaks.size == 1:
-        mp = max(d[peaks[0]], 1e-6)
-        ln = math.log(mp)
-        z0 = -ln / math.sqrt(math.pi**2 + ln * ln)
-        wd = math.pi / max(tt[peaks[0]], 1e-300)
-    else:
-        z0 = 0.9
-        i63 = int(np.argmax(yy / k0 >= 0.63))
-        wd = 2.0 / max(tt[i63], tt[1])
-    z0 = min(max(z0, 1e-4), 0.99)
-    w0 = wd / math.sqrt(1 - z0 * z0)
-
+    # damped frequency from the spectrum of the oscillation (robust to noise)
+    dtm = float(np.median(np.diff(tt)))
+    nfft = 1 << int(math.ceil(math.log2(8 * d.size)))
+    spec = np.abs(np.fft.rfft((d - d.mean()) * np.hanning(d.size), nfft))
+    freqs = np.fft.rfftfreq(nfft, dtm) * 2 * math.pi
+    wd = float(freqs[1 + int(np.argmax(spec[1:]))])
+    starts = [0.005, 0.02, 0.05, 0.15, 0.4, 0.8]
+    wd_start = max(wd, 1e-12)
     def res(p):
-        return _step2(tt, p[0], p[1] * w0, p[2]) - yy
+        return _step2(tt, p[0], p[1] * wd_start, p[2]) - yy
 
-    try:
-        sol = so.least_squares(res, [k0, 1.0, z0], bounds=([-np.inf, 0.2, 1e-5], [np.inf, 5.0, 0.999]),
-                               x_scale=[abs(k0), 0.1, max(z0, 0.01)])
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        raise IdentificationError(f"fit_step_second_order: least squares failed ({exc})") from None
+    sol = None
+    for z0 in starts:
+        w_ratio = 1.0 / math.sqrt(1 - z0 * z0)
+        try:
+            cand = so.least_squares(res, [k0, w_ratio, z0],
+                                    bounds=([-np.inf, 0.2, 1e-5], [np.inf, 20.0, 0.999]),
+                                    x_scale=[abs(k0), 0.1, max(z0, 0.01)])
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        if sol is None or cand.cost < sol.cost:
+            sol = cand
+    if sol is None:
+        raise IdentificationError("fit_step_second_order: least squares failed")
+    w0 = wd_start
     k, wr, z = sol.x
     yhat = _step2(tt, k, wr * w0, z)
     return SecondOrderFit(float(k), float(wr * w0), float(z), fit_percent(yy, yhat),
