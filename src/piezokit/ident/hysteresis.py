@@ -217,7 +217,8 @@ def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> Fit
 
     Minimises || G_h v - x_h[v] + y_0 - y ||² over (Γ, Φ, Ψ, G_h, y_0), as seed 000 §IV-B
     does with MATLAB's nonlinear curve fitting on a 40 V, 10 Hz sine. The search runs in
-    (Γ, Φ + Ψ, Φ - Ψ, G_h, y_0) with Φ + Ψ >= 1e-6/ptp(v), the condition for a bounded state
+    (Γ, Φ + Ψ, Φ - Ψ, G_h, y_0) with 1e-6/ptp(v) <= Φ + Ψ <= 1e4/ptp(v) (the lower bound is
+    the condition for a bounded state, the upper one caps the RK4 sub-steps)
     (``scipy.optimize.least_squares``, ``trf``, finite-difference Jacobian). Initial values:
     G_h from a straight-line fit, the bound Γ/(Φ+Ψ) from the loop's half-width, and
     ``starts`` saturation rates (Φ+Ψ)·ptp(v) in {5, 50, 500, ...}; the best cost wins.
@@ -254,12 +255,16 @@ def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> Fit
     def resid(theta):
         return _bouc_wen_sim(theta, v, nsub, out)[skip:] - yy
 
+    # Φ + Ψ is kept below 1e4/ptp(v): a state saturating within 1e-4 of the input range is a
+    # switch, and larger rates only multiply the RK4 sub-steps the simulation needs.
+    lb = np.array([-np.inf, 1e-6 / span, -np.inf, 1e-12, -np.inf])
+    ub = np.array([np.inf, 1e4 / span, np.inf, np.inf, np.inf])
     best = None
     for k in range(starts):
         srate = 5.0 * 10.0 ** k / span
         th0 = np.array([half_width * srate, srate, 0.8 * srate, g0, off0])
-        lb = np.array([-np.inf, 1e-6 / span, -np.inf, 1e-12, -np.inf])
-        sol = least_squares(resid, th0, bounds=(lb, np.inf), method="trf", x_scale="jac")
+        with np.errstate(over="ignore", invalid="ignore"):  # trial steps far off may overflow
+            sol = least_squares(resid, th0, bounds=(lb, ub), method="trf", x_scale="jac")
         if best is None or sol.cost < best.cost:
             best = sol
     th = best.x
