@@ -178,7 +178,7 @@ def run_design(cfg: dict) -> tuple[dict, object, object]:
     """
     import numpy as np
 
-    from piezokit.design import discretize as D
+    from piezokit.design.discretize import check_discrete_loop, discretize
     from piezokit.design.hinf import hinf_synthesis
     from piezokit.design.reduction import reduce_design
     from piezokit.errors import ParameterError
@@ -210,11 +210,11 @@ def run_design(cfg: dict) -> tuple[dict, object, object]:
         fs = dc.get("sample_rate")
         if fs is None:
             raise ParameterError("[discretize] sample_rate: required (Hz)")
-        kd = D.discretize(K, fs, dc.get("method", "tustin"), dc.get("prewarp"))
+        kd = discretize(K, fs, dc.get("method", "tustin"), dc.get("prewarp"))
         out["discrete"] = {**mats(kd), "dt": 1.0 / fs}
         out["sample_rate"] = float(fs)
         if problem.plant is not None and problem.plant.ninputs == 1:
-            chk = D.check_discrete_loop(problem.plant, kd, fs)
+            chk = check_discrete_loop(problem.plant, kd, fs)
             out["discrete"]["loop_stable"] = chk.stable
             m = chk.margins
             out["discrete"]["margins"] = {"gain_margin_db": m.gain_margin_db if np.isfinite(m.gain_margin_db) else None,
