@@ -48,7 +48,7 @@ class WhitenessTest:
     fraction_inside : float
         Fraction of lags inside ±bound.
     p_value : float
-        Ljung-Box portmanteau p-value, :math:`Q = N(N+2)\sum_k r_k^2/(N-k) \sim \chi^2_{L}`.
+        Ljung-Box portmanteau p-value, :math:`Q = N(N+2)\\sum_k r_k^2/(N-k) \\sim \\chi^2_{L}`.
     white : bool
         p_value > 0.01 (whiteness not rejected at the 1 % level).
     """
