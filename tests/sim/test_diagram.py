@@ -120,3 +120,15 @@ def test_result_hdf5_round_trip(tmp_path):
     assert back.units["y"] == "m" and back.log_every == 7
     np.testing.assert_array_equal(back.final_state.x, res.final_state.x)
     assert np.allclose(np.diff(res.time), 7e-6)
+
+
+def test_chunked_run_with_progress_bar_equals_unchunked(monkeypatch):
+    """Runs longer than one kernel chunk give the same result, with or without the bar."""
+    from piezokit.sim import compile as comp
+
+    m = _loop()
+    ref = m.simulate(3e-3, seed=2, inputs={"n": 0.0}, log_every=3)
+    monkeypatch.setattr(comp, "CHUNK", 257)
+    chunked = m.simulate(3e-3, seed=2, inputs={"n": 0.0}, log_every=3, progress=True)
+    np.testing.assert_array_equal(chunked["y"], ref["y"])
+    np.testing.assert_array_equal(chunked.time, ref.time)
