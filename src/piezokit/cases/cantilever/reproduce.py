@@ -1,0 +1,101 @@
+"""``piezokit reproduce cantilever``: seed 001 end to end on the virtual piezocantilever.
+
+Builds the bench (:func:`piezokit.cases.cantilever.plant.make_bench`) — the only place the
+virtual plant is touched — and hands it to the procedure (steps 1–6), which sees nothing but
+the bench's measurements. Prints every reported quantity beside the paper's, writes
+``report.html`` with its figures and ``results.json`` into ``out_dir``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from piezokit.cases.cantilever import closed_loop, procedure, synthesis
+from piezokit.cases.cantilever.plant import make_bench
+from piezokit.cases.cantilever.report import write_report
+
+READINGS = (
+    ("Readings of the paper", (
+        "Eq 1: the inner min of the play operator is read as min{V + r_j, z_j(t⁻)} (the play of ref. "
+        "[38]); the garbled text has V − r_j and the model output δ(t⁻). "
+        "Eq 5: a_i = C(m−1, i−1)·β^(i−1) (the monomials of (1+β)^(m−1)), t_i = (i−1)·T_d, "
+        "T_d = π/(ω_n√(1−ξ²)). On the 5 kHz board each delayed impulse is split between the two "
+        "neighbouring samples (T_d is about 2.7 samples). "
+        "Quadrilateral (Fig. 19, not in the text): vertices at the loop tips, sides of slopes α_max and "
+        "α_min through each tip enclosing all three loops of Fig. 17; α = tip-to-tip slope of the Z_RV = 0 "
+        "loop; W_e = (α_max − α_min)/(2α) because the uncertainty is multiplicative, α(1 + ΔW_e). The same "
+        "reading is used for W_Ze (the paper's 'slightly angled' Z curves). "
+        "Eq 16: D is identified by ARMAX on the 5 kHz step records and converted with the exact ZOH "
+        "inverse (matrix logarithm); G = α·D is made to reproduce the measured step, i.e. D is the step "
+        "model divided by α. Eq 20: o2 = W_e·y (measured output), which gives the printed W_e K S G entry; "
+        "the sign of the last printed entry does not affect any norm. The weights W1, W2 of eq 23–24 are "
+        "specifications and are used as printed; G and W_e are the identified ones. "
+        "Creep is read as the drift from 0.2 s after the step to the last second of the 600 s record. "
+        "Overshoots and settling times are read on the 5 kHz sensor samples (2 % band)."),),
+    ("The virtual plant", (
+        "Asymmetric modified-PI hysteresis on Y, 40-play PI on Z, log-spaced creep lags, an amplifier "
+        "lag, one bending mode per axis, asymmetric Z→Y coupling through the Y mode, creeping Y→Z "
+        "coupling, tip compliances, 5 nm sensor noise and 10 nm quantization, all at the 5 kHz step. "
+        "Its parameters were set so that the characterizations of Fig. 5, 9, 16, 17 and 18 measure as in "
+        "the paper; the procedure cannot read them."),),
+    ("Known shortfalls", (
+        "Residual Y hysteresis with the PI inverse is about 4 % against 8.75 %: the paper's loop is so "
+        "asymmetric that half its width survives a symmetric PI model; in a modified-PI (dead-zone) plant "
+        "the loop-width asymmetry comes with the same asymmetry of gain, which makes a positive step from "
+        "rest see much less gain than the loop (K = 0.93 in eq 4). We kept a milder asymmetry, which "
+        "already puts K at about 0.8. "
+        "W_Ye comes out above 0.2 and W_Ze far above 0.002: the quadrilateral that encloses every chord of "
+        "a loop is wider than the paper's (unpublished) construction, and our compensated Z keeps a small "
+        "creep-induced loop width at 0.05 Hz. The H∞ designs use these larger weights. "
+        "The paper's own numbers disagree in places (77 % vs 72.22 % overshoot, 5400 vs 6101 rad/s, "
+        "4 µm vs 6 µm creep, 15 vs 13 µm, a_ZY = 0.2 vs a 4 µm step coupling); the plant matches the "
+        "first of each pair, and a strongly asymmetric Z→Y coupling reconciles the last one. "
+        "K_Y comes out one order above the paper's 6 because the ARMAX model of the shaped Y step needs four "
+        "poles for a stable continuous model. The Z settling time in closed loop is about 85 ms against "
+        "70 ms, consistent with γ_Z > 1 (the paper: 'the specifications were too severe')."),),
+)
+
+
+def _print_table(quantities) -> None:
+    w = max(len(q.name) for q in quantities)
+    print(f"{'quantity':<{w}}  {'ours':>10}  {'paper':>9}  unit")
+    for q in quantities:
+        paper = "—" if q.paper is None else f"{q.paper:.4g}"
+        print(f"{q.name:<{w}}  {q.ours:>10.4g}  {paper:>9}  {q.unit}")
+
+
+def run(*, seed: int = 1, creep_duration: float = 600.0, sweep_points: int = 28,
+        harmonic_points: int = 10) -> tuple[dict, list]:
+    """Run steps 1–6 on a fresh bench; return (step results by number, all quantities)."""
+    bench = make_bench(seed)
+    fs = bench.sample_rate
+    s1 = procedure.characterize_hysteresis(bench)
+    s2 = procedure.compensate_hysteresis(bench, s1)
+    s3 = procedure.compensate_vibration(bench, s2, sweep_points=sweep_points)
+    s4 = procedure.decoupled_model(bench, s2, s3, creep_duration=creep_duration)
+    s5 = synthesis.design_controllers(s4, fs)
+    s6 = closed_loop.run_closed_loop(bench, s3, s5, harmonic_points=harmonic_points)
+    steps = {"1": s1, "2": s2, "3": s3, "4": s4, "5": s5, "6": s6}
+    return steps, [q for s in steps.values() for q in s.quantities]
+
+
+def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
+    """Run the case, write the report into ``out_dir``, print the table unless ``as_json``."""
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    steps, quantities = run()
+    wall = time.perf_counter() - t0
+    intro = (f"Seed 001 procedure run on the virtual piezocantilever (bench of 5 kHz, 10 nm sensors) in "
+             f"{wall:.1f} s. Every identified model and controller below comes from the measurements; the "
+             f"paper's values are shown for comparison only.")
+    sections = [(h, t[0]) for h, t in READINGS]
+    path = write_report(steps, quantities, out_dir, intro, sections)
+    result = {"case": "cantilever", "seed": "001", "wall_time_s": time.perf_counter() - t0,
+              "report": str(path), "quantities": [q.to_dict() for q in quantities]}
+    (out_dir / "results.json").write_text(json.dumps(result, indent=2, ensure_ascii=False), encoding="utf-8")
+    if not as_json:
+        _print_table(quantities)
+        print(f"\nreport: {path}   ({result['wall_time_s']:.1f} s)")
+    return result
