@@ -71,10 +71,10 @@ def _y_hysteresis() -> H.MPIParams:
     slope is 1.3 below the centre of the loop and 0.75 above (loops wider at the bottom)."""
     n = 30
     r = np.arange(n) * 40.0 / n
-    w = np.full(n, 0.0095)
-    w[0] = 0.357
+    w = np.full(n, 0.0081)
+    w[0] = 0.368
     return H.MPIParams(thresholds=r, weights=w,
-                       dz_thresholds=np.array([-7.15, 0.0, 7.15]),
+                       dz_thresholds=np.array([-6.1, 0.0, 6.1]),
                        dz_weights=np.array([0.3, 1.0, -0.25]))
 
 

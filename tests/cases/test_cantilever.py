@@ -1,0 +1,220 @@
+"""Seed 001 case study: the virtual piezocantilever and the procedure run on it.
+
+One module-scoped run of steps 1–6 (shortened creep record and sweeps) feeds most tests; the
+creep test runs its own 600 s records.
+"""
+
+import ast
+import json
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from piezokit import sim
+from piezokit.cases.cantilever import characterize as C
+from piezokit.cases.cantilever import procedure as P
+from piezokit.cases.cantilever import reproduce as R
+from piezokit.cases.cantilever.plant import Bench, make_bench
+from piezokit.errors import DiagramError
+
+PKG = Path(__file__).resolve().parents[2] / "src" / "piezokit" / "cases" / "cantilever"
+
+
+@pytest.fixture(scope="module")
+def run():
+    steps, quantities = R.run(creep_duration=30.0, sweep_points=6, harmonic_points=4)
+    return steps, {q.name: q for q in quantities}
+
+
+def q(run, prefix):
+    names = [n for n in run[1] if n.startswith(prefix)]
+    assert len(names) == 1, f"{prefix!r} matches {names}"
+    return run[1][names[0]].ours
+
+
+# ------------------------------------------------------------------ the bench hides the plant
+
+@pytest.mark.parametrize("module", ["procedure", "characterize", "synthesis", "closed_loop", "report",
+                                    "results"])
+def test_procedure_modules_do_not_import_the_plant(module):
+    tree = ast.parse((PKG / f"{module}.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            assert not (node.module or "").endswith("plant"), f"{module} imports {node.module}"
+            assert "plant" not in [a.name for a in node.names] or node.module != "piezokit.cases.cantilever"
+        if isinstance(node, ast.Import):
+            assert not any(a.name.endswith("cantilever.plant") for a in node.names)
+
+
+def test_bench_exposes_only_the_setup_specification():
+    b = make_bench()
+    assert isinstance(b, Bench)
+    assert not hasattr(b, "__dict__")          # slots only: no hidden attribute to read
+    public = {a for a in dir(b) if not a.startswith("_")}
+    assert public == {"sample_rate", "resolution", "voltage_limit", "experiments", "dt", "measure", "run_loop"}
+    assert (b.sample_rate, b.resolution, b.voltage_limit) == (5000.0, 0.01, 100.0)
+
+
+def test_loop_wiring_rejects_continuous_controllers_and_plant_access():
+    b = make_bench()
+
+    def continuous(w):
+        w.add(sim.LTI(control.tf([1.0], [1.0, 1.0]), "K"))
+
+    with pytest.raises(DiagramError, match="discrete at 5000 Hz"):
+        b.run_loop(continuous, 0.01)
+
+    def sneaky(w):
+        w.probe(w.actuator.block.outputs[0], "sat")   # the range block is public: allowed
+        src = w.add(sim.Source(0.0, "r"))
+        w.connect(src.output, w.actuator[0])
+        w.connect(src.output, w.actuator[1])
+        w.add(sim.Gain(1.0, "p_hy"))                  # plant names are reserved
+
+    with pytest.raises(DiagramError, match="reserved"):
+        b.run_loop(sneaky, 0.01)
+
+
+def test_measurements_are_quantized_and_noisy():
+    b = make_bench()
+    m1 = b.measure(np.full(2000, 10.0))
+    m2 = b.measure(np.full(2000, 10.0))
+    assert np.allclose(np.round(m1.y / 0.01) * 0.01, m1.y, atol=1e-9)
+    assert not np.array_equal(m1.y, m2.y)      # fresh noise per experiment
+    assert m1.time[1] == pytest.approx(2e-4)
+
+
+# ------------------------------------------------------------------ the plant matches the paper
+
+def test_plant_characterization_matches_the_paper(run):
+    assert q(run, "V_Y→Y hysteresis") == pytest.approx(17.0, abs=1.5)
+    assert q(run, "V_Z→Z hysteresis") == pytest.approx(16.67, abs=1.5)
+    assert q(run, "V_Y→Y output peak-to-peak") == pytest.approx(42.0, rel=0.08)
+    assert q(run, "V_Z→Z output peak-to-peak") == pytest.approx(120.0, rel=0.08)
+    assert q(run, "Y_RH step 20 µm: overshoot") == pytest.approx(77.0, abs=6.0)
+    assert 5400 <= q(run, "Y_RH step: ringing") <= 6101
+    assert q(run, "Z_RH step 60 µm: overshoot") == pytest.approx(4.8, abs=1.5)
+    assert q(run, "∂Y/∂Z_RV") == pytest.approx(0.2, abs=0.02)
+    assert abs(q(run, "∂Z/∂Y_RV")) < 0.03
+    assert q(run, "Z_RV step 60 µm → Y final") == pytest.approx(4.0, abs=1.0)
+    assert q(run, "compliance c_Y") == pytest.approx(0.625, rel=0.05)
+    assert q(run, "compliance c_Z") == pytest.approx(5.0, rel=0.05)
+
+
+def test_creep_over_600_s():
+    b = make_bench(seed=7)
+    ff = P.Feedforward(_identity_inverse(1 / 0.5), _identity_inverse(1 / 1.5))
+    t = np.arange(int(600 * 5000) + 1) / 5000
+    step = np.where(t >= 0.02, 1.0, 0.0)
+    mz = P._apply(b, ff, 0 * step, 60.0 * step)
+    assert C.creep_drift(t, mz.z, 0.02) == pytest.approx(15.0, rel=0.2)
+
+
+def _identity_inverse(gain):
+    from piezokit.hysteresis import PIParams
+    return PIParams(np.array([0.0]), np.array([gain]))
+
+
+# ------------------------------------------------------------------ the procedure's results
+
+def test_pi_models_recover_the_measured_loops(run):
+    fits = run[0]["2"].data["fits"]
+    assert fits["z"].rms_pct < 1.0          # Z is symmetric: the PI model fits it
+    assert fits["y"].rms_pct > fits["z"].rms_pct   # Y is asymmetric: it cannot, fully
+    assert fits["y"].model.n == fits["z"].model.n == 15
+
+
+def test_inverse_removes_z_hysteresis_and_halves_y(run):
+    z = q(run, "Z_RH→Z residual hysteresis")
+    y = q(run, "Y_RH→Y residual hysteresis")
+    assert z < 1.5
+    assert y < 0.5 * q(run, "V_Y→Y hysteresis")
+    assert y > 2 * z                        # the asymmetry survives a symmetric model
+
+
+def test_second_order_identification_and_shaper(run):
+    s3 = run[0]["3"]
+    fit = s3.data["fit2"]
+    assert fit.omega_n == pytest.approx(q(run, "Y_RH step: ringing"), rel=0.05)
+    assert 0.01 < fit.zeta < 0.05
+    assert q(run, "Y step without shaper") > 60.0
+    assert q(run, "Y step with the 4-impulse shaper") < 5.0
+    f, m0, m4 = s3.data["harmonic"]
+    assert m0.max() > 3.0 and m4.max() < 1.3
+
+
+def test_identified_model_predicts_new_measurements(run):
+    """G_Y = α·D_YY predicts a repeated 20 µm step on a fresh bench closely, and a 12 µm step
+    (another point of the residual hysteresis) within the identified uncertainty W_Ye."""
+    steps = run[0]
+    G = steps["4"].data["G"]["y"]
+    w_e = steps["4"].data["quad"]["y"].w_e
+    ff = steps["3"].data["ff"]
+    b = make_bench(seed=11)
+    for height, tol in ((20.0, 0.03), (12.0, None)):
+        t, r, m = P._step_record(b, ff, "y", height, 0.2)
+        tt = t[t >= 0.02] - 0.02
+        pred = np.asarray(control.step_response(height * G, tt).outputs).ravel()
+        meas = m.y[t >= 0.02]
+        if tol is not None:
+            assert np.sqrt(np.mean((pred - meas) ** 2)) < tol * height
+        else:
+            ratio = np.mean(meas[-200:]) / np.mean(pred[-200:])
+            assert abs(ratio - 1) <= w_e
+            shape = meas / np.mean(meas[-200:]) - pred / np.mean(pred[-200:])
+            assert np.sqrt(np.mean(shape**2)) < 0.05
+
+
+def test_quadrilateral_encloses_the_loops(run):
+    s4 = run[0]["4"]
+    qy = s4.data["quad"]["y"]
+    assert qy.alpha_min < qy.alpha < qy.alpha_max
+    assert q(run, "α_Y nominal") == pytest.approx(1.01, abs=0.05)
+    assert q(run, "α_Z nominal") == pytest.approx(0.99, abs=0.05)
+    assert 0 < s4.data["quad"]["z"].w_e < qy.w_e
+
+
+def test_reduced_discrete_controllers_are_stable(run):
+    s5 = run[0]["5"]
+    for axis, order in (("y", 2), ("z", 4)):
+        r = s5.data[axis]
+        assert r["full"].stable and np.isfinite(r["full"].gamma)
+        assert r["reduced"].order == order and r["reduced"].stable
+        assert r["reduced"].gamma < 1.2 * r["full"].gamma
+        assert r["check"].stable and r["check"].spectral_radius < 1
+        assert r["Kd"].dt == pytest.approx(2e-4)
+
+
+def test_closed_loop_on_the_bench(run):
+    assert q(run, "Y_R steps ±20 µm: max overshoot") < 2.0
+    assert q(run, "Z_R steps ±60 µm: max overshoot") < 2.0
+    assert q(run, "Y_R steps: max static error") < 5.0
+    assert q(run, "Z_R steps: max static error") < 5.0
+    assert q(run, "Y_R steps: max 2 % settling") < 80.0
+    assert q(run, "max |Z/Y_R|") < -30.0
+    assert q(run, "max |Y/Z_R|") < -20.0
+    assert q(run, "max |Y/Y_R|") < 0.5
+
+
+def test_feedback_is_what_rejects_the_forces(run):
+    """Same references without the feedback controllers: the force stays in the output."""
+    steps = run[0]
+    from piezokit.cases.cantilever import closed_loop as CL
+    ff = steps["3"].data["ff"]
+    b = make_bench(seed=3)
+    res = b.run_loop(CL.make_attach(ff, None, None, 0.0, 0.0, 5000.0, feedback=False), 0.3,
+                     f_y=lambda t: 20.0 * (t >= 0.05))
+    assert np.mean(res["Y"][-200:]) == pytest.approx(12.5, rel=0.1)
+    fo = steps["6"].data["force_readings"]
+    assert abs(fo["y"]["final"]) < 1.0
+
+
+def test_report_and_json(run, tmp_path, monkeypatch):
+    monkeypatch.setattr(R, "run", lambda **kw: (run[0], list(run[1].values())))
+    out = R.reproduce(tmp_path, as_json=True)
+    assert out["quantities"] and all(set(e) >= {"name", "ours", "paper", "unit"} for e in out["quantities"])
+    json.dumps(out)
+    assert (tmp_path / "report.html").exists()
+    assert len(list(tmp_path.glob("fig*.png"))) >= 11
