@@ -5,6 +5,7 @@ from piezokit.errors import DataError
 from piezokit.hysteresis import (BoucWenParams, CreepParams, MPIParams, PIParams, PreisachParams,
                                  RDPIInverseParams, preisach_grid, simulate_bouc_wen, simulate_creep,
                                  simulate_mpi, simulate_pi, simulate_preisach, simulate_rdpi)
+from piezokit.hysteresis.prandtl_ishlinskii import play_outputs
 from piezokit.ident.hyst_rdpi import fit_rdpi_inverse
 from piezokit.ident.hysteresis import fit_bouc_wen, fit_creep, fit_log_creep, fit_mpi, fit_pi, spread_thresholds
 from piezokit.ident.preisach import fit_preisach
@@ -89,22 +90,67 @@ def test_creep_fits_from_step_and_hold():
     assert flog.rms <= 1.2 * sigma
 
 
-def test_seed004_three_step_lm_recovers_model():
-    # Table 1's k, b, c with G = identity: steps I and II can represent the data, step III
-    # recovers it. With Table 1's cubic G the LM of steps I-II (which have no G) ends in a
-    # distorted c from which step III does not escape (RMS about 3 sigma, see docs/hysteresis.md).
-    dt = 5e-5
-    s4 = RDPIInverseParams.seed004(y_max=1.2)
-    true = RDPIInverseParams(s4.thresholds, s4.slopes * 3.52, s4.offsets * 3.52, s4.saturation, [1.0, 0.0, 0.0])
-    t = np.arange(10000) * dt
+def _seed004_records(true, rng, sigma, dt=5e-5, n=10000):
+    # seed 004 §4.1: a 5 Hz sine for step I, the 4 + 23 + 35 Hz sum of eq 9 for steps II-III
+    t = np.arange(n) * dt
     y1 = np.sin(2 * np.pi * 5 * t)
     y2 = (np.sin(8 * np.pi * t) + np.sin(46 * np.pi * t) + np.sin(70 * np.pi * t)) / 3 * 1.1
+    u1 = simulate_rdpi(true, y1, dt).output + sigma * rng.standard_normal(n)
+    u2 = simulate_rdpi(true, y2, dt).output + sigma * rng.standard_normal(n)
+    return u1, y1, u2, y2, dt
+
+
+def _gauge_free(p):
+    # (k, b, g) -> (a k, a b, g_l / a^l) leaves the model unchanged: compare the invariants
+    g = p.polynomial
+    return g[0] * p.slopes, g[0] * p.offsets, g[1] / g[0] ** 2, g[2] / g[0] ** 3
+
+
+def test_seed004_fit_recovers_table1_model_with_its_cubic_g():
+    # Table 1 with its real G. With thresholds r_i = (i-1)·1.2/10 the paper's three steps end
+    # at about 3 sigma (steps I-II have no G and put G's asymmetry into c_2; step III keeps
+    # the wrong S/G split); the refinement's restarts along that split reach the noise floor.
     sigma = 0.1
-    u1 = simulate_rdpi(true, y1, dt).output + sigma * RNG.standard_normal(t.size)
-    u2 = simulate_rdpi(true, y2, dt).output + sigma * RNG.standard_normal(t.size)
+    true = RDPIInverseParams.seed004(y_max=1.2)
+    u1, y1, u2, y2, dt = _seed004_records(true, np.random.default_rng(4), sigma)
     fit = fit_rdpi_inverse(u1, y1, dt, u2, y2, dt, thresholds=true.thresholds)
     assert fit.rms <= 1.2 * sigma
-    assert fit.info["steps"][2] <= fit.info["steps"][1]
+    assert fit.info["step_rms"]["refine"] == pytest.approx(fit.rms)
+    assert fit.info["steps"][3] <= fit.info["steps"][2]
+    k, b, a2, a3 = _gauge_free(fit.model)
+    k0, b0, a20, a30 = _gauge_free(true)
+    np.testing.assert_allclose(fit.model.saturation, true.saturation, atol=3e-3)
+    assert a2 == pytest.approx(a20, rel=0.05)
+    assert a3 == pytest.approx(a30, rel=0.1)
+    # plays 1-8 move over most of S's range; play 9 (r = 0.96) only at the peaks
+    # (max S(y) = 1.03); play 10 (r = 1.08) never moves, so its k, b are not determined
+    np.testing.assert_allclose(b[:8], b0[:8], atol=0.15)
+    assert b[8] == pytest.approx(b0[8], abs=0.5)
+    # the rate term sum g1 k_i y' F_i is ~0.012 V RMS, far below sigma: single k_i are not
+    # determined, the rate-dependent signal as a whole is
+    s = fit.model.saturation_of(y2)
+    yd = np.r_[0.0, np.diff(y2) / dt][:, None]
+    rate, rate0 = ((yd * play_outputs(true.thresholds, s)) @ k,
+                   (yd * play_outputs(true.thresholds, true.saturation_of(y2))) @ k0)
+    assert np.sqrt(np.mean((rate - rate0) ** 2)) <= 0.5 * np.sqrt(np.mean(rate0 ** 2))
+
+    # the paper's plain three steps: the same steps I-III, stalled in the wrong split
+    paper = fit_rdpi_inverse(u1, y1, dt, u2, y2, dt, thresholds=true.thresholds, refine=False)
+    assert paper.info["chosen"] == "III" and "refine" not in paper.info["step_rms"]
+    assert paper.rms == pytest.approx(fit.info["step_rms"]["III"], rel=1e-9)
+    assert 2.0 * sigma < paper.rms < 4.0 * sigma
+    assert abs(paper.model.saturation[1] - true.saturation[1]) > 0.05
+
+
+def test_seed004_refinement_keeps_a_three_step_result_that_is_already_right():
+    # thresholds spread up to 0.9 (all plays move): the three steps already reach the noise
+    # floor and the refinement must not lose it
+    sigma = 0.1
+    true = RDPIInverseParams.seed004(y_max=1.0)
+    u1, y1, u2, y2, dt = _seed004_records(true, np.random.default_rng(5), sigma, n=6000)
+    fit = fit_rdpi_inverse(u1, y1, dt, u2, y2, dt, thresholds=true.thresholds)
+    assert fit.info["step_rms"]["III"] <= 1.2 * sigma
+    assert fit.rms <= fit.info["step_rms"]["III"] * (1 + 1e-12)
 
 
 @pytest.mark.parametrize("u,y,match", [

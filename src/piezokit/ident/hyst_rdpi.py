@@ -12,6 +12,9 @@ from k = 0 and the step I values.
 
 Step III (eq 8): LM on (k, b, c, g) starting from step II and g = [1, 0, 0].
 
+Refinement (``refine=True``, not in the paper): step III restarted from a few points along the
+"asymmetry split" between S and G, keeping the best eq 8 cost (see :func:`fit_rdpi_inverse`).
+
 LM is ``scipy.optimize.least_squares(method="lm")`` (MINPACK) with a finite-difference
 Jacobian; every residual evaluation is one pass of the numba kernel.
 """
@@ -29,6 +32,10 @@ from piezokit.hysteresis.prandtl_ishlinskii import play_outputs
 from piezokit.hysteresis.rate_dependent_pi import RDPIInverseParams, seed004_thresholds
 from piezokit.ident.hyst_common import FitResult, check_pair, check_skip, make_result
 
+# Restart points of the refinement, as fractions f of the monotonicity bound c_1 / (2 max|y|)
+# of S's quadratic coefficient (both signs: the split can lie on either side of step II).
+SPLIT_FRACTIONS = (-0.5, -0.25, 0.25, 0.5)
+
 
 def _simulate(r, k, b, c, g, y, dt, out):
     n = r.shape[0]
@@ -40,9 +47,36 @@ def _simulate(r, k, b, c, g, y, dt, out):
     return out
 
 
+def _rms(cost: float, n_samples: int) -> float:
+    """RMS residual from ``least_squares``' cost = ½ Σ e²."""
+    return float(np.sqrt(2.0 * cost / n_samples))
+
+
 def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int = 5,
-                     q: int = 3, skip: int = 0, thresholds=None) -> FitResult:
+                     q: int = 3, skip: int = 0, thresholds=None, refine: bool = True) -> FitResult:
     """Identify the improved direct-inverse rate-dependent PI of seed 004 in three LM steps.
+
+    Steps I-III are seed 004 §3.2 (eq 6-8, module docstring). Steps I and II have no G, so
+    on data with a curved G they bend S (mainly its even coefficient c_2) to absorb G's
+    asymmetry; near the origin the quadratic coefficient of the map y -> u is
+
+    .. math::  a_2 = g_1 B c_2 + g_2 B^2 c_1^2, \\qquad B \\approx \\partial x / \\partial S,
+
+    so c_2 and g_2 can trade against each other, and step III, started at g = [1, 0, 0] with
+    step II's c, ends in a local minimum of eq 8 where the split between S and G is wrong
+    (on Table 1's model: RMS about 3 σ; LM with tight tolerances, TRF, or a joint fit of both
+    records started there do not leave it).
+
+    ``refine=True`` goes beyond the paper: step III is restarted from step II's (k, b) with
+
+    .. math::  c_2 \\leftarrow c_2 + \\delta, \\quad g = [1,\\ -\\delta / (B c_1^2),\\ 0], \\quad
+               \\delta = f\\, c_1 / (2 \\max|y_2|), \\ f \\in \\{-\\tfrac12, -\\tfrac14, \\tfrac14, \\tfrac12\\},
+
+    i.e. moving asymmetry between S and G at constant a_2, as fractions f of the bound
+    |c_2| < c_1 / (2 max|y|) that keeps S monotone; B is the least-squares slope of step II's
+    output against S(y2). The result with the lowest eq 8 cost among step III and the restarts
+    is returned, so refining never does worse than the paper's three steps on that cost. With
+    m < 2 or q < 2 there is no split to move and the refinement is skipped.
 
     Parameters
     ----------
@@ -61,13 +95,26 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
     thresholds : array_like, optional
         Play thresholds on S(y); by default r_i = (i-1)·max|y|/n (see
         :func:`~piezokit.hysteresis.rate_dependent_pi.seed004_thresholds`).
+    refine : bool
+        Restart step III along the S/G asymmetry split (above; not in seed 004). ``False``
+        returns the paper's plain three-step result.
 
     Returns
     -------
     FitResult
         ``kind = "rdpi_inverse"``; ``model`` a
         :class:`~piezokit.hysteresis.RDPIInverseParams`; ``input`` is y2, ``measured`` u2 and
-        ``predicted`` û (metrics in % of ptp(u2)); ``info["steps"]`` the cost after each step.
+        ``predicted`` û (metrics in % of ptp(u2)). ``info["steps"]``: the cost ½Σe² after
+        steps I, II, III (and, with ``refine``, the best cost of the refinement);
+        ``info["step_rms"]``: RMS error (V) after each step, keys ``"I"`` (on record 1),
+        ``"II"``, ``"III"`` and ``"refine"`` (on record 2); ``info["restarts"]``: the RMS of
+        each restart, by fraction f; ``info["chosen"]``: ``"III"`` or ``"refine"``.
+
+    Notes
+    -----
+    The model has an exact gauge: scaling (k, b) by α and g_l by α^-l leaves û unchanged, so
+    only g_1 k, g_1 b, g_2/g_1², g_3/g_1³ and c are determined by data; and a play whose
+    threshold exceeds max|S(y)| never moves, so its k_i, b_i are not determined at all.
     """
     t0 = time.perf_counter()
     n = V.integer("n", n, minimum=1)
@@ -78,11 +125,12 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
     dt1, dt2 = V.positive("dt1", dt1), V.positive("dt2", dt2)
     s1 = check_skip(skip, y1.shape[0], n + m)
     s2 = check_skip(skip, y2.shape[0], 2 * n + m + q)
+    n1, n2 = y1.shape[0] - s1, y2.shape[0] - s2
     y_max = max(np.abs(y1).max(), np.abs(y2).max())
     r = seed004_thresholds(n, y_max) if thresholds is None else np.asarray(thresholds, dtype=np.float64)
     out1, out2 = np.empty_like(y1), np.empty_like(y2)
     zero_k, one_g = np.zeros(n), np.array([1.0])
-    steps = []
+    steps, step_rms = [], {}
 
     # Step I: w_h from linear LS with S = identity, then LM on (w_h, c) - eq 6.
     w0, *_ = np.linalg.lstsq(play_outputs(r, y1)[s1:], u1[s1:], rcond=None)
@@ -94,6 +142,7 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
 
     sol = least_squares(res1, np.concatenate([w0, c0]), method="lm", x_scale="jac")
     steps.append(float(sol.cost))
+    step_rms["I"] = _rms(sol.cost, n1)
     b, c = sol.x[:n], sol.x[n:]
 
     # Step II: LM on (k, b, c) on the wide-band record - eq 7.
@@ -102,7 +151,9 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
 
     sol = least_squares(res2, np.concatenate([zero_k, b, c]), method="lm", x_scale="jac")
     steps.append(float(sol.cost))
+    step_rms["II"] = _rms(sol.cost, n2)
     k, b, c = sol.x[:n], sol.x[n:2 * n], sol.x[2 * n:]
+    x_ii = res2(sol.x) + u2[s2:]          # step II model output (G = identity)
 
     # Step III: LM on (k, b, c, g) with g starting at [1, 0, 0] - eq 8.
     g0 = np.zeros(q)
@@ -113,8 +164,32 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
 
     sol = least_squares(res3, np.concatenate([k, b, c, g0]), method="lm", x_scale="jac")
     steps.append(float(sol.cost))
-    x = sol.x
+    step_rms["III"] = _rms(sol.cost, n2)
+    best, chosen, restarts = sol, "III", {}
+
+    # Refinement (beyond seed 004): restart step III along the S/G asymmetry split.
+    if refine and m >= 2 and q >= 2:
+        s_y = sum(cj * y2[s2:] ** (j + 1) for j, cj in enumerate(c))
+        slope = float(x_ii @ s_y / (s_y @ s_y))
+        y2_max = float(np.abs(y2[s2:]).max())
+        for f in SPLIT_FRACTIONS:
+            delta = f * c[0] / (2.0 * y2_max)
+            cs = c.copy()
+            cs[1] += delta
+            gs = g0.copy()
+            gs[1] = -delta / (slope * c[0] ** 2)
+            if not np.isfinite(gs[1]):       # c_1 = 0 or a flat step II: no split to move
+                break
+            trial = least_squares(res3, np.concatenate([k, b, cs, gs]), method="lm", x_scale="jac")
+            restarts[f] = _rms(trial.cost, n2)
+            if trial.cost < best.cost:
+                best, chosen = trial, "refine"
+        steps.append(float(best.cost))
+        step_rms["refine"] = _rms(best.cost, n2)
+
+    x = best.x
     model = RDPIInverseParams(r, x[:n], x[n:2 * n], x[2 * n:2 * n + m], x[2 * n + m:])
     up = res3(x) + u2[s2:]
     return make_result("rdpi_inverse", model, 0.0, y2[s2:], u2[s2:], up, time.perf_counter() - t0,
-                       {"steps": steps, "nfev": int(sol.nfev), "status": int(sol.status)})
+                       {"steps": steps, "step_rms": step_rms, "restarts": restarts, "chosen": chosen,
+                        "nfev": int(best.nfev), "status": int(best.status)})
