@@ -80,7 +80,7 @@ def fig_steps(steps: dict, title: str, name: str, out: Path, fit=None, t0=0.02) 
         t, r, m = steps[axis]
         A = axis.upper()
         for i, (sig, lab) in enumerate(((m.y, "Y"), (m.z, "Z"))):
-            a = ax[j, i] if False else ax[j, (i if axis == "y" else 1 - i)]
+            a = ax[j, i]  # paper layout: a Y→Y, b Y→Z, c Z→Y, d Z→Z
             a.plot(1e3 * t, sig, lw=0.8, label="measured")
             a.set_title(f"{A} step → {lab}", fontsize=9)
             a.set_xlabel("time (ms)")
