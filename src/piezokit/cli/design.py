@@ -164,6 +164,8 @@ def render_report(problem, design, path: Path) -> None:
         ax.set_title(f"{problem.description}\nγ = {gam:.4g}, order {design.order}", fontsize=9)
     ax.set_xlabel("ω (rad/s)")
     ax.set_ylabel("magnitude")
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(max(lo, hi * 1e-9), hi)  # keep the interesting decades visible
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -253,5 +255,11 @@ def register(app: typer.Typer) -> None:
             result["report"] = str(report)
         if out is not None:
             Path(out).write_text(dumps(result) + "\n")
+            rate = f", discretized at {result['sample_rate']:g} Hz" if result.get("sample_rate") else ""
+            typer.echo(f"gamma = {result['gamma']:.4g} (verified closed-loop norm), order {result['order']}, "
+                       f"{'stable' if result['stable'] else 'UNSTABLE'}{rate}; wrote {out}"
+                       + (f", report {report}" if report is not None else ""))
+            for w in result["warnings"]:
+                typer.echo(f"warning: {w}", err=True)
         else:
             print_json(result)
