@@ -19,6 +19,8 @@ from piezokit.cli._common import fail, one_line_errors, print_json
 CASES = {
     "stm": "piezokit.cases.stm.reproduce",
     "cantilever": "piezokit.cases.cantilever.reproduce",
+    "stick-slip": "piezokit.cases.stick_slip.reproduce",
+    "afm": "piezokit.cases.afm.reproduce",
 }
 
 
