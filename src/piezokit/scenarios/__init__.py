@@ -20,6 +20,7 @@ from piezokit.errors import ParameterError, ScenarioError
 #: Case model name -> module that defines ``Scenario`` (a frozen dataclass) and ``run``.
 MODELS = {
     "single_axis": "piezokit.cases.single_axis",
+    "stm": "piezokit.cases.stm.scenario",
 }
 
 DEFAULT = "single-axis-raster"
