@@ -5,8 +5,8 @@ Build a :class:`Diagram` from blocks, wire typed ports, :meth:`Diagram.build` it
 """
 
 from piezokit.sim.blocks import (
-    LTI, BoucWen, DeadZone, Delay, Gain, Hysteresis, Quantizer, Saturation, Sine, Source, Step, Sum,
-    Tunneling, WhiteNoise,
+    LTI, BoucWen, DeadZone, Delay, Gain, Hysteresis, Product, Quantizer, Saturation, Sawtooth, Sine,
+    Source, Step, StickSlip, Sum, Switch, Tunneling, WhiteNoise,
 )
 from piezokit.sim.compile import CompiledDiagram
 from piezokit.sim.diagram import Diagram, zoh
@@ -14,6 +14,6 @@ from piezokit.sim.result import SimulationResult, SimulationState
 
 __all__ = [
     "LTI", "BoucWen", "CompiledDiagram", "DeadZone", "Delay", "Diagram", "Gain", "Hysteresis", "Quantizer",
-    "Saturation", "SimulationResult", "SimulationState", "Sine", "Source", "Step", "Sum",
-    "Tunneling", "WhiteNoise", "zoh",
+    "Product", "Saturation", "Sawtooth", "SimulationResult", "SimulationState", "Sine", "Source", "Step",
+    "StickSlip", "Sum", "Switch", "Tunneling", "WhiteNoise", "zoh",
 ]

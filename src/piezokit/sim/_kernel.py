@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
+from piezokit.dynamics import _friction_kernel as _fr
 from piezokit.hysteresis import _bouc_wen_kernel as _bw
 from piezokit.hysteresis import _play_kernel as _pk
 from piezokit.hysteresis import _preisach_kernel as _prk
@@ -43,6 +44,10 @@ _DELAY = K.DELAY
 _BOUC_WEN = K.BOUC_WEN
 _LTI_VIEW = K.LTI_VIEW
 _OPERATOR = K.OPERATOR
+_STICK_SLIP = K.STICK_SLIP
+_SAWTOOTH = K.SAWTOOTH
+_SWITCH = K.SWITCH
+_PRODUCT = K.PRODUCT
 
 
 @njit(cache=True)
@@ -220,6 +225,33 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 ns = ip[po + 3]
                 sig[so] = _operator(ip[po], fp[fo:fo + nfp], ip[po + 4:po + 4 + nip],
                                     x[xo:xo + ns], sig[in_idx[io]], dt)
+            elif kd == _STICK_SLIP:
+                xp = sig[in_idx[io]]
+                _fr.advance(fp, fo, x, xo, x[xo + 3], xp, dt, ip[po])
+                x[xo + 3] = xp
+                sig[so] = x[xo]
+            elif kd == _SAWTOOTH:
+                amp = sig[in_idx[io]]
+                amp = 0.0 if amp < 0.0 else (fp[fo + 1] if amp > fp[fo + 1] else amp)
+                fr = sig[in_idx[io + 1]]
+                fr = 0.0 if fr < 0.0 else (fp[fo + 2] if fr > fp[fo + 2] else fr)
+                ph = x[xo]
+                rp = fp[fo]
+                v = amp * ph / rp if ph < rp else amp * (1.0 - ph) / (1.0 - rp)
+                sig[so] = v if sig[in_idx[io + 2]] >= 0.0 else amp - v
+                ph += fr * dt
+                if ph >= 1.0:
+                    ph -= 1.0
+                x[xo] = ph
+            elif kd == _SWITCH:
+                for i in range(no):
+                    if sig[in_idx[io + i]] > fp[fo]:
+                        sig[so + i] = sig[in_idx[io + no + i]]
+                    else:
+                        sig[so + i] = sig[in_idx[io + 2 * no + i]]
+            elif kd == _PRODUCT:
+                for i in range(no):
+                    sig[so + i] = sig[in_idx[io + i]] * sig[in_idx[io + no + i]]
             # divergence check of this unit's outputs
             for i in range(no):
                 if not math.isfinite(sig[so + i]):

@@ -487,6 +487,87 @@ class BoucWen(NonlinearBlock):
                       np.zeros(2), True)
 
 
+class Product(_Elementwise):
+    """y = u0 · u1 elementwise (two inputs of ``width`` elements)."""
+
+    def __init__(self, name: str, *, width: int = 1, unit: str = "") -> None:
+        w = V.integer("width", width, minimum=1)
+        NonlinearBlock.__init__(self, name, (w, w), (w,), unit=unit)
+
+    def pack(self, dt):
+        return Packed(kinds.PRODUCT, np.zeros(0), np.zeros(0, np.int64), np.zeros(0), True)
+
+
+class Switch(NonlinearBlock):
+    """Two-way switch: y = u_a where the control s > ``threshold``, else u_b (elementwise).
+
+    Ports: ``inputs[0]`` the control s, ``inputs[1]`` u_a, ``inputs[2]`` u_b. Use it for mode
+    switching (e.g. seed 002's stepping/scanning switch). The switch itself is memoryless; a
+    bumpless transfer is obtained by the diagram around it (tracking of the offline controller).
+    """
+
+    def __init__(self, name: str, *, threshold: float = 0.5, width: int = 1, unit: str = "") -> None:
+        self.threshold = V.real("threshold", threshold)
+        w = V.integer("width", width, minimum=1)
+        super().__init__(name, (w, w, w), (w,), input_labels=["s", "a", "b"], unit=unit)
+
+    def pack(self, dt):
+        return Packed(kinds.SWITCH, np.array([self.threshold]), np.zeros(0, np.int64), np.zeros(0), True)
+
+
+class Sawtooth(NonlinearBlock):
+    """Sawtooth voltage generator of a stick-slip drive (seed 002 §4.2.1, Fig 19).
+
+    Inputs: ``inputs[0]`` amplitude A (V), ``inputs[1]`` frequency f (Hz, clipped to
+    [0, ``max_frequency``]), ``inputs[2]`` direction d (forward where d >= 0). The phase φ ∈ [0, 1)
+    advances by f·dt each step; each period is a slow ramp over the share ``ramp`` of the period
+    and a fast return over the rest:
+
+    forward: v = A φ/ramp for φ < ramp, A (1 − φ)/(1 − ramp) after; backward: v = A − forward.
+
+    A is clipped to [0, ``max_amplitude``].
+    """
+
+    def __init__(self, name: str, *, ramp: float = 0.9, max_amplitude: float = 5.0,
+                 max_frequency: float = 20e3, unit: str = "V") -> None:
+        self.ramp = V.in_range("ramp", ramp, 0.0, 1.0)
+        if not 0.0 < self.ramp < 1.0:
+            raise ParameterError(f"ramp: expected a share strictly between 0 and 1, got {self.ramp}")
+        self.max_amplitude = V.positive("max_amplitude", max_amplitude)
+        self.max_frequency = V.positive("max_frequency", max_frequency)
+        super().__init__(name, (1, 1, 1), (1,), input_labels=["amplitude", "frequency", "direction"],
+                         unit=unit)
+
+    def pack(self, dt):
+        if self.max_frequency * dt > 0.5:
+            raise DiagramError(f"{self.name}: max_frequency {self.max_frequency} Hz needs a plant step "
+                               f"<= {0.5 / self.max_frequency:g} s, got dt = {dt}")
+        return Packed(kinds.SAWTOOTH, np.array([self.ramp, self.max_amplitude, self.max_frequency]),
+                      np.zeros(0, np.int64), np.zeros(1), True)
+
+
+class StickSlip(NonlinearBlock):
+    """LuGre stick-slip slider (:mod:`piezokit.dynamics.friction`) as an engine block.
+
+    Input: the piezo tip position x_p (m); output: the slider position x_s (m). Fixed RK4
+    sub-steps per plant step (``substeps``; see :meth:`LuGreParams.substeps` for a choice).
+    """
+
+    def __init__(self, params, name: str, *, substeps: int = 1, unit: str = "m") -> None:
+        from piezokit.dynamics.friction import LuGreParams
+
+        if not isinstance(params, LuGreParams):
+            raise ParameterError(f"params: expected LuGreParams, got {type(params).__name__}")
+        self.params = params
+        self.substeps = V.integer("substeps", substeps, minimum=1)
+        super().__init__(name, (1,), (1,), input_labels=["x_p"], unit=unit)
+
+    def pack(self, dt):
+        # state: [x_s, v_s, z, x_p previous]
+        return Packed(kinds.STICK_SLIP, self.params.pack(), np.array([self.substeps], np.int64),
+                      np.zeros(4), True)
+
+
 #: Operator models the kernel knows: dataclass name -> sub-kind code (see _kernel.run).
 OPERATOR_CODES = {
     "PIParams": 1, "MPIParams": 2, "MPIInverseParams": 3, "RDPIParams": 4,

@@ -16,9 +16,14 @@ BOUC_WEN = 9      # Bouc-Wen ODE (seed 000 eq 2), RK4 in the input increment
 OPERATOR = 10     # discrete hysteresis/creep operator, sub-kind in ip[0] (see hysteresis)
 LTI_VIEW = 11     # direct-feedthrough outputs y = C x + D u of a merged linear group whose
                   # state lives in another unit (so outputs that need no input come first)
+STICK_SLIP = 12   # LuGre slider driven by the piezo tip position, RK4 sub-steps
+SAWTOOTH = 13     # sawtooth generator: inputs amplitude, frequency, direction; phase state
+SWITCH = 14       # y = u_a if s > threshold else u_b, elementwise
+PRODUCT = 15      # y = u0 · u1, elementwise
 
 NAMES = {
     SOURCE: "source", LTI: "lti", LTI_SAMPLED: "lti_sampled", SATURATION: "saturation",
     DEAD_ZONE: "dead_zone", QUANTIZER: "quantizer", TUNNELING: "tunneling", DELAY: "delay",
-    BOUC_WEN: "bouc_wen", OPERATOR: "operator", LTI_VIEW: "lti_view",
+    BOUC_WEN: "bouc_wen", OPERATOR: "operator", LTI_VIEW: "lti_view", STICK_SLIP: "stick_slip",
+    SAWTOOTH: "sawtooth", SWITCH: "switch", PRODUCT: "product",
 }
