@@ -12,9 +12,9 @@ from piezokit.errors import ScenarioError
 runner = CliRunner()
 
 
-def test_run_default_scenario_writes_the_run_folder(tmp_path):
+def test_run_single_axis_scenario_writes_the_run_folder(tmp_path):
     out = tmp_path / "run"
-    r = runner.invoke(app, ["run", "--out", str(out)])
+    r = runner.invoke(app, ["run", "single-axis-raster", "--out", str(out)])
     assert r.exit_code == 0, r.output
     for f in ("metrics.json", "signals.h5", "report.html", "tracking.png", "error.png", "hysteresis.png"):
         assert (out / f).exists(), f
@@ -25,6 +25,16 @@ def test_run_default_scenario_writes_the_run_folder(tmp_path):
     assert m["steps"] == 50001
     html = (out / "report.html").read_text()
     assert "tracking.png" in html and "rms_error_nm" in html
+
+
+def test_run_default_scenario_is_the_stm_mimo_raster(tmp_path):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["run", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    for f in ("metrics.json", "signals.h5", "report.html", "scan.png", "topography.png", "topography.gwy"):
+        assert (out / f).exists(), f
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["case"] == "III" and m["trajectory"] == "raster" and m["mae_x_pct"] < 1.0
 
 
 def test_unknown_scenario_lists_valid_names():
@@ -52,4 +62,4 @@ def test_bad_scenario_files_get_one_line_errors(tmp_path, body, match):
 
 def test_scenarios_lists_builtins():
     r = runner.invoke(app, ["scenarios"])
-    assert r.exit_code == 0 and "single-axis-raster (default)" in r.output
+    assert r.exit_code == 0 and f"{scenarios.DEFAULT} (default)" in r.output

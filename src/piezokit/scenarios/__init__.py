@@ -23,7 +23,7 @@ MODELS = {
     "stm": "piezokit.cases.stm.scenario",
 }
 
-DEFAULT = "single-axis-raster"
+DEFAULT = "stm-raster-mimo"
 
 
 def builtin_names() -> list[str]:

@@ -83,7 +83,9 @@ def _step(ds, mdl) -> dict:
                        "linear design loop, eq 13 (scaled 0.25 → 0.5 nA)": (tl, ip / 2 + ip / 2 * yl / yl[-1])}}
 
 
-def _variant(label: str, sc, *, duration=None) -> dict:
+def _variant(label: str, sc, *, duration=None, short=None) -> dict:
+    if short is not None:
+        duration = min(duration or short, short)
     r = S.simulate(sc, duration=duration)
     m = r.metrics
     return {"reading": label, "trajectory": sc.trajectory, "case": sc.case,
@@ -91,29 +93,32 @@ def _variant(label: str, sc, *, duration=None) -> dict:
             "mae_y_nm": m["mae_y_nm"], "sd_z_pA": m["sd_z_pA"], "in_band": m["in_band"]}
 
 
-def _variants(base: dict) -> list[dict]:
+def _variants(base: dict, short: float | None = None) -> list[dict]:
     """The readings that change the result, on the raster (shortened where the run is slow)."""
     out = []
     r2, r3 = base[("raster", "II")], base[("raster", "III")]
     for sc in (r2, r3):
         out.append(_variant("couplings as printed in eq 5-8 (lead-lag G(s+2w)/(s+w))",
-                            dc.replace(sc, plant=dc.replace(sc.plant, coupling="eq5"))))
+                            dc.replace(sc, plant=dc.replace(sc.plant, coupling="eq5")), short=short))
         out.append(_variant("raster with smoothed x turn-arounds (5 % of the line period)",
-                            dc.replace(sc, scan=dc.replace(sc.scan, turnaround=0.05))))
+                            dc.replace(sc, scan=dc.replace(sc.scan, turnaround=0.05)), short=short))
     for sc in (base[("raster", "I")], r3):
         out.append(_variant("noise 10 mV/√Hz as printed, white to 500 kHz (first 30 ms)",
                             dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=10e-3, noise_bandwidth=0.0)),
-                            duration=0.03))
+                            duration=0.03, short=short))
         out.append(_variant("noise 10 µV/√Hz, white to 500 kHz (not band-limited)",
-                            dc.replace(sc, plant=dc.replace(sc.plant, noise_bandwidth=0.0))))
+                            dc.replace(sc, plant=dc.replace(sc.plant, noise_bandwidth=0.0)), short=short))
     out.append(_variant("eq 16 literally before the amplifier (u = (x_h + u_b)/G_h), first 0.2 s",
-                        dc.replace(r3, plant=dc.replace(r3.plant, compensator="literal")), duration=0.2))
+                        dc.replace(r3, plant=dc.replace(r3.plant, compensator="literal")), duration=0.2, short=short))
     return out
 
 
-def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
+def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | None = None) -> dict:
     """Run the 9 simulations, the step and the reading variants; write the report; print the
-    tables (unless ``as_json``); return the JSON-ready results."""
+    tables (unless ``as_json``); return the JSON-ready results.
+
+    ``scan_duration`` (s) shortens every scan (tests); by default each runs its full scenario.
+    """
     from piezokit.io.gwy import save_gwy
     from piezokit.scan import render_image_png
 
@@ -125,7 +130,7 @@ def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
         for case in ("I", "II", "III"):
             _, sc = scenarios.load(scenario_name(traj, case))
             base[(traj, case)] = sc
-            r = S.simulate(sc)
+            r = S.simulate(sc, duration=scan_duration)
             runs[(traj, case)] = r
             m = r.metrics
             px, py, pz = PAPER[(traj, case)]
@@ -156,12 +161,12 @@ def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
     step = _step(ds, runs[("raster", "III")].model)
     R.step_figure(step.pop("curves"), out_dir / "step.png")
     figs.append(("step.png", "Step of the reference current, case III (paper Fig 16)"))
-    variants = _variants(base)
+    variants = _variants(base, scan_duration)
     result = {"runs": rows, "improvement": improvement,
               "step": {**step, "paper_settling_ms": PAPER_STEP["settling_ms"],
                        "paper_overshoot_pct": PAPER_STEP["overshoot_pct"]},
               "designs": ds.summary(), "variants": variants,
-              "wall_s": time.perf_counter() - t_start}
+              "scan_duration_s": scan_duration, "wall_s": time.perf_counter() - t_start}
     (out_dir / "results.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
     R.write_reproduce_report(result, figs, out_dir)
     if not as_json:

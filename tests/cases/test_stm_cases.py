@@ -1,0 +1,67 @@
+"""Seed 000 case study: cases I/II/III on shortened scans, the image, the reproduction."""
+
+import dataclasses as dc
+import json
+
+import numpy as np
+import pytest
+
+from piezokit import scenarios
+from piezokit.cases.stm import reproduce as RP
+from piezokit.cases.stm import scenario as S
+
+
+def _run(name, duration, **scan):
+    _, sc = scenarios.load(name)
+    if scan:
+        sc = dc.replace(sc, scan=dc.replace(sc.scan, **scan))
+    return S.simulate(sc, duration=duration).metrics
+
+
+@pytest.mark.parametrize("traj", ["raster", "lissajous"])
+def test_mimo_keeps_the_current_in_band_and_beats_siso(traj):
+    m1 = _run(f"stm-{traj}-siso-nocoupling", 0.25)
+    m2 = _run(f"stm-{traj}-siso", 0.25)
+    m3 = _run(f"stm-{traj}-mimo", 0.25)
+    assert m1["in_band"] == 1.0
+    assert m2["in_band"] < 0.95 and m2["max_dev_pct"] > 10.0  # case II leaves the ±5 % band
+    assert m3["in_band"] > 0.97                     # raster: only at the sharp triangle corners
+    assert m3["sd_z_pA"] < 0.6 * m2["sd_z_pA"]
+    for m in (m1, m2, m3):
+        assert m["mae_x_pct"] < 1.0 and m["mae_y_pct"] < 1.0
+        assert abs(m["mean_i_nA"] - 0.5) < 0.005
+
+
+def test_topographic_image_correlates_with_the_surface(tmp_path):
+    """Raster over a spatial sinusoid (λ = 2πv/ω), case I: the z piezo image reproduces it.
+    (With cross-coupling the z piezo also follows z_zx + z_zy, nanometres against the 0.5 Å
+    surface: the image then shows the coupling, which is what a real scanner would record.)"""
+    _, sc = scenarios.load("stm-raster-siso-nocoupling")
+    sc = dc.replace(sc, scan=dc.replace(sc.scan, lines=6, line_rate=40.0),
+                    surface=dc.replace(sc.surface, kind="sinusoid"),
+                    image=dc.replace(sc.image, pixels=32))
+    summ = S.run(sc, tmp_path / "run")
+    assert summ.metrics["image_correlation"] > 0.9
+    for f in ("report.html", "metrics.json", "signals.h5", "scan.png", "topography.png", "topography.gwy"):
+        assert (tmp_path / "run" / f).exists(), f
+    from piezokit.io.gwy import load_gwy
+
+    imgs = load_gwy(tmp_path / "run" / "topography.gwy")
+    h = next(iter(imgs.values()))
+    assert h.units_z == "m" and h.xreal == pytest.approx(1e-6) and h.yreal == pytest.approx(2e-6)
+
+
+def test_reproduce_shortened_writes_report_and_json(tmp_path):
+    res = RP.reproduce(tmp_path, as_json=True, scan_duration=0.05)
+    assert len(res["runs"]) == 9
+    for r in res["runs"]:
+        for k in ("trajectory", "case", "mae_x_nm", "mae_y_nm", "sd_z_pA", "paper_mae_x_nm",
+                  "paper_mae_y_nm", "paper_sd_z_pA"):
+            assert k in r
+    assert {r["trajectory"] for r in res["improvement"]} == {"raster", "spiral", "lissajous"}
+    assert res["step"]["linear"]["overshoot_pct"] < 5.0
+    json.loads((tmp_path / "results.json").read_text())
+    html = (tmp_path / "report.html").read_text()
+    for f in ("fig_raster_caseIII.png", "step.png", "topography_spiral.png"):
+        assert (tmp_path / f).exists() and f in html
+    assert (tmp_path / "topography_lissajous.gwy").exists()
