@@ -15,8 +15,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import control
-import numpy as np
-
 from piezokit.design import hinf_synthesis
 from piezokit.design.hinf import HinfDesign
 from piezokit.design.plants import HinfProblem, stm_mimo_problem, stm_siso_problem
@@ -102,14 +100,3 @@ def loop_plant(coupling: str = "high_pass", frequency_unit: str = "Hz") -> contr
     n_in = P.ninputs
     sub = control.ss(P.A, P.B[:, n_in - 3:], -P.C[-3:, :], -P.D[-3:, n_in - 3:])
     return sub
-
-
-def step_metrics_linear(design: HinfDesign, problem: HinfProblem, *, t_final: float = 2e-3,
-                        band: float = 0.02):
-    """Step of the current reference through the linear closed loop (design model, eq 13).
-
-    Returns (time, i_t/i_step) of the closed loop from v_zr to v_z − n (the sensed current,
-    normalised by its final value).
-    """
-    cl = control.lft(problem.P, design.K)  # inputs w, outputs z
-    raise NotImplementedError  # pragma: no cover

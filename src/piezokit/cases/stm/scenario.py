@@ -8,7 +8,6 @@ run folder (metrics.json, signals.h5, figures, topography PNG + .gwy, report.htm
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +18,7 @@ from piezokit import _validate as V
 from piezokit.cases.runfolder import RunSummary, write_run_folder
 from piezokit.cases.stm import metrics as MT
 from piezokit.cases.stm.designs import designs
-from piezokit.cases.stm.model import COMPENSATORS, COUPLINGS, StmModel
+from piezokit.cases.stm.model import StmModel
 from piezokit.errors import ParameterError
 from piezokit import scan
 
