@@ -94,7 +94,12 @@ def identify(bench, *, refine: bool = True) -> Identification:
     # three-step result, the model kept when info["chosen"] == "III"), then the restarts.
     fit = fit_rdpi_inverse(a1, y1, dt, a2, y2, dt, n=10, m=5, q=3, refine=refine)
     best = fit
-    u_hat = simulate_rdpi(best.model, y3, dt).output
+    # the model runs over the whole verification record (centred with the kept window's shift),
+    # so its play memory is set by the history like the scanner's; compared on the kept window
+    keep = slice(N_DISCARD, N_DISCARD + N_KEEP)
+    xf = median_filter(raw["verify"].x, MEDIAN_WIDTH)
+    xk = xf[keep]
+    u_hat = simulate_rdpi(best.model, xf - 0.5 * (xk.max() + xk.min()), dt).output[keep]
     rms_pct, max_pct = error_metrics(a3, u_hat)
     verification = {"u": a3, "y": y3, "u_hat": u_hat, "rms_pct": rms_pct, "max_pct": max_pct,
                     "rms_v": float(np.sqrt(np.mean((u_hat - a3) ** 2)))}

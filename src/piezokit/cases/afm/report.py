@@ -60,7 +60,7 @@ def fig_verification(ident, out: Path) -> str:
     ax[0].set(ylabel="u (V)", title=f"Fig. 5 — model verification, RMS {v['rms_pct']:.2f} % of range")
     ax[0].legend(fontsize=8)
     ax[1].plot(t, v["u_hat"][:n] - v["u"][:n], lw=0.7)
-    ax[1].set(xlabel="t (s, after the discarded 1 s)", ylabel="error (V)")
+    ax[1].set(xlabel="t (s, from the first kept sample at 1 s)", ylabel="error (V)")
     for a in ax:
         a.grid(alpha=0.3)
     return _save(fig, out / "fig05_verification.png")
