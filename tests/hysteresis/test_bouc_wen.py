@@ -10,10 +10,10 @@ def test_seed000_loop_is_bounded_and_rate_independent():
     p = BoucWenParams.seed000()
     t = np.linspace(0, 0.2, 4001)
     v = 40 * np.sin(2 * np.pi * 10 * t)
-    r1 = simulate_bouc_wen(p, v, substeps=8)
+    r1 = simulate_bouc_wen(p, v)
     # rate independence: the same path sampled twice as finely gives the same output at shared samples
     t2 = np.linspace(0, 0.2, 8001)
-    r2 = simulate_bouc_wen(p, 40 * np.sin(2 * np.pi * 10 * t2), substeps=8)
+    r2 = simulate_bouc_wen(p, 40 * np.sin(2 * np.pi * 10 * t2))
     np.testing.assert_allclose(r2.output[::2], r1.output, atol=1e-6)
     hx = p.gain * v - r1.output
     assert np.abs(hx).max() <= p.bound() + 1e-9
@@ -30,7 +30,7 @@ def test_bouc_wen_state_stays_within_bound(gamma, phi, psi, amp, seed):
         psi = -phi + 0.01
     p = BoucWenParams(gamma=gamma, phi=phi, psi=psi, gain=1.0)
     v = amp * np.cumsum(np.random.default_rng(seed).standard_normal(2000)) / 10
-    r = simulate_bouc_wen(p, v, substeps=4)
+    r = simulate_bouc_wen(p, v)
     assert np.all(np.isfinite(r.output))
     assert np.abs(v - r.output).max() <= p.bound() * (1 + 1e-6) + 1e-9
 

@@ -27,13 +27,13 @@ def test_bouc_wen_eq16_compensator_on_seed000_plant():
     plant = BoucWenParams.seed000()
     t = np.linspace(0, 0.3, 3001)
     v = 40 * np.sin(2 * np.pi * 10 * t)
-    y = simulate_bouc_wen(plant, v, substeps=2).output
+    y = simulate_bouc_wen(plant, v).output
     h_plant = hysteresis_ratio(v, y)
-    fit = fit_bouc_wen(v, y + 0.01 * rng.standard_normal(v.size), substeps=2)
-    comp = BoucWenCompensator(fit.model, substeps=2)
+    fit = fit_bouc_wen(v, y + 0.01 * rng.standard_normal(v.size))
+    comp = BoucWenCompensator(fit.model)
     ub = plant.gain * v
     vc = compensate_bouc_wen(comp, ub - fit.offset).output
-    y_comp = simulate_bouc_wen(plant, vc, substeps=2).output
+    y_comp = simulate_bouc_wen(plant, vc).output
     residual = hysteresis_ratio(ub, y_comp)
     assert residual < 0.02
     # and it removes most of what there was: the seed-000 loop is narrow (0.70 %); with the
@@ -44,9 +44,9 @@ def test_bouc_wen_eq16_compensator_on_seed000_plant():
 def test_eq16_compensator_with_exact_model_is_exact():
     p = BoucWenParams.seed000()
     ub = 45 * np.sin(np.linspace(0, 6 * np.pi, 1500)) * np.linspace(0.2, 1, 1500)
-    comp = BoucWenCompensator(p, substeps=3)
+    comp = BoucWenCompensator(p)
     v = compensate_bouc_wen(comp, ub).output
-    np.testing.assert_allclose(simulate_bouc_wen(p, v, substeps=3).output, ub, atol=1e-9)
+    np.testing.assert_allclose(simulate_bouc_wen(p, v).output, ub, atol=1e-9)
     # the engine contract: step over engine_spec reproduces compensate
     from piezokit.hysteresis import _bouc_wen_kernel as k
     fp, ip, state = comp.engine_spec(ub[0])

@@ -45,8 +45,8 @@ def test_bouc_wen_block_equals_open_loop_model():
     t = np.linspace(0, 0.1, 2001)
     v = 40 * np.sin(2 * np.pi * 10 * t)
     p = BoucWenParams.seed000()
-    y = _through(sim.BoucWen(p, "bw", substeps=2), v, dt=t[1] - t[0])
-    np.testing.assert_allclose(y, simulate_bouc_wen(p, v, substeps=2).output, rtol=0, atol=1e-12)
+    y = _through(sim.BoucWen(p, "bw"), v, dt=t[1] - t[0])
+    np.testing.assert_allclose(y, simulate_bouc_wen(p, v).output, rtol=0, atol=1e-12)
 
 
 def _noise(seed, asd=10e-3, dt=1e-5, duration=0.5):

@@ -155,5 +155,5 @@ def _model_output(kind, mdl, d):
     if kind == "bouc_wen":
         return H.simulate_bouc_wen(mdl, d.input).output
     if kind == "bouc_wen_compensator":
-        return H.simulate_bouc_wen(mdl.params, d.input, substeps=mdl.substeps).output
+        return H.simulate_bouc_wen(mdl.params, d.input).output
     fail(f"compensate: model kind {kind!r} has no inverse or compensator")

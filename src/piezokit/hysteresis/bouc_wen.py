@@ -97,7 +97,7 @@ class BoucWenResponse:
     state: np.ndarray
 
 
-def simulate(params: BoucWenParams, v, state0=None, substeps: int = 1) -> BoucWenResponse:
+def simulate(params: BoucWenParams, v, state0=None) -> BoucWenResponse:
     """Response of the Bouc-Wen model to the input samples ``v``.
 
     Parameters
@@ -108,8 +108,9 @@ def simulate(params: BoucWenParams, v, state0=None, substeps: int = 1) -> BoucWe
         Input voltage samples (V). Only their sequence matters (rate independence).
     state0 : array_like, shape (1,), optional
         Initial hysteretic state x_h (V); zero by default.
-    substeps : int
-        Fixed RK4 sub-steps between two samples (>= 1).
+
+    Between samples the input is interpolated linearly and eq 2 is integrated exactly
+    (closed form, see :mod:`._bouc_wen_kernel`).
 
     Returns
     -------
@@ -118,12 +119,11 @@ def simulate(params: BoucWenParams, v, state0=None, substeps: int = 1) -> BoucWe
     if not isinstance(params, BoucWenParams):
         raise V.ParameterError(f"params: expected BoucWenParams, got {type(params).__name__}")
     v = V.finite_array("v", v)
-    nsub = V.integer("substeps", substeps, minimum=1)
     x0 = np.zeros(1) if state0 is None else V.finite_array("state0", state0)
     if x0.shape != (1,):
         raise V.ParameterError(f"state0: expected shape (1,), got {x0.shape}")
     out = np.empty_like(v)
-    xf = _k.simulate_kernel(params.pack(), v, float(x0[0]), nsub, out)
+    xf = _k.simulate_kernel(params.pack(), v, float(x0[0]), out)
     return BoucWenResponse(input=v, output=out, state=np.array([xf]))
 
 
@@ -144,17 +144,13 @@ class BoucWenCompensator:
     ----------
     params : BoucWenParams
         The identified plant model (seed 000 §IV-B set by default).
-    substeps : int
-        Minimum RK4 sub-steps per sample of the internal model (match the plant's).
     """
 
     params: BoucWenParams = BoucWenParams()
-    substeps: int = 1
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, BoucWenParams):
             raise V.ParameterError(f"params: expected BoucWenParams, got {type(self.params).__name__}")
-        V.integer("substeps", self.substeps, minimum=1)
 
     def engine_spec(self, u0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(fp, ip, state0)`` for :func:`._bouc_wen_kernel.compensator_step`.
@@ -163,12 +159,11 @@ class BoucWenCompensator:
         reproduces ``u0`` from a zero state).
         """
         u0 = V.real("u0", u0)
-        ip = np.array([self.substeps], dtype=np.int64)
-        return self.params.pack(), ip, np.array([0.0, u0 / self.params.gain])
+        return self.params.pack(), np.zeros(0, dtype=np.int64), np.array([0.0, u0 / self.params.gain])
 
     def to_dict(self) -> dict:
         d = self.params.to_dict()
-        d.update(kind="bouc_wen_compensator", substeps=self.substeps)
+        d.update(kind="bouc_wen_compensator")
         return d
 
 

@@ -27,8 +27,8 @@ def model_from_dict(d: dict):
                "log_creep": LogCreepParams, "bouc_wen": BoucWenParams}
     try:
         if kind == "bouc_wen_compensator":
-            sub = d.pop("substeps", 1)
-            return BoucWenCompensator(BoucWenParams(**d), substeps=sub), offset
+            d.pop("substeps", None)  # written by earlier versions (RK4 sub-steps), now unused
+            return BoucWenCompensator(BoucWenParams(**d)), offset
         if kind not in classes:
             raise ParameterError(f"model: unknown kind {kind!r} (expected one of {', '.join(classes)})")
         return classes[kind](**d), offset

@@ -206,19 +206,20 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
                        {"status": int(sol.status), "nfev": int(sol.nfev), "cost": float(sol.cost)})
 
 
-def _bouc_wen_sim(theta, v, nsub, out):
+def _bouc_wen_sim(theta, v, out):
     fp = np.array([theta[0], 0.5 * (theta[1] + theta[2]), 0.5 * (theta[1] - theta[2]), theta[3]])
-    _bw.simulate_kernel(fp, v, 0.0, nsub, out)
+    _bw.simulate_kernel(fp, v, 0.0, out)
     return out + theta[4]
 
 
-def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> FitResult:
+def fit_bouc_wen(v, y, skip: int = 0, starts: int = 3) -> FitResult:
     """Fit the Bouc-Wen model of seed 000 eq 2 by nonlinear least squares.
 
     Minimises || G_h v - x_h[v] + y_0 - y ||² over (Γ, Φ, Ψ, G_h, y_0), as seed 000 §IV-B
     does with MATLAB's nonlinear curve fitting on a 40 V, 10 Hz sine. The search runs in
     (Γ, Φ + Ψ, Φ - Ψ, G_h, y_0) with 1e-6/ptp(v) <= Φ + Ψ <= 1e4/ptp(v) (the lower bound is
-    the condition for a bounded state, the upper one caps the RK4 sub-steps)
+    the condition for a bounded state; above the upper one the state saturates within 1e-4 of
+    the input range, a switch rather than a loop)
     (``scipy.optimize.least_squares``, ``trf``, finite-difference Jacobian). Initial values:
     G_h from a straight-line fit, the bound Γ/(Φ+Ψ) from the loop's half-width, and
     ``starts`` saturation rates (Φ+Ψ)·ptp(v) in {5, 50, 500, ...}; the best cost wins.
@@ -230,8 +231,6 @@ def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> Fit
         voltage-equivalent output; scale a displacement by the static gain first).
     skip : int
         Leading samples left out of the cost.
-    substeps : int
-        Minimum RK4 sub-steps per sample (more are taken automatically for large steps).
     starts : int
         Number of initial saturation rates tried (>= 1).
 
@@ -243,7 +242,6 @@ def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> Fit
     t0 = time.perf_counter()
     v, y = check_pair(v, y, 5, u_name="v")
     skip = check_skip(skip, v.shape[0], 5)
-    nsub = V.integer("substeps", substeps, minimum=1)
     starts = V.integer("starts", starts, minimum=1)
     span = np.ptp(v)
     A = np.stack([v, np.ones_like(v)], axis=1)[skip:]
@@ -253,10 +251,10 @@ def fit_bouc_wen(v, y, skip: int = 0, substeps: int = 1, starts: int = 3) -> Fit
     yy = y[skip:]
 
     def resid(theta):
-        return _bouc_wen_sim(theta, v, nsub, out)[skip:] - yy
+        return _bouc_wen_sim(theta, v, out)[skip:] - yy
 
     # Φ + Ψ is kept below 1e4/ptp(v): a state saturating within 1e-4 of the input range is a
-    # switch, and larger rates only multiply the RK4 sub-steps the simulation needs.
+    # switch, not a hysteresis loop.
     lb = np.array([-np.inf, 1e-6 / span, -np.inf, 1e-12, -np.inf])
     ub = np.array([np.inf, 1e4 / span, np.inf, np.inf, np.inf])
     best = None

@@ -215,7 +215,7 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                     sig[so + i] = x[xo + 1 + pos * no + i]
             elif kd == _BOUC_WEN:
                 v = sig[in_idx[io]]
-                xh = _bw.advance(fp, fo, x[xo], x[xo + 1], v, ip[po])
+                xh = _bw.advance(fp, fo, x[xo], x[xo + 1], v)
                 x[xo] = xh
                 x[xo + 1] = v
                 sig[so] = _bw.output(fp, fo, xh, v)

@@ -467,24 +467,22 @@ class Delay(_Elementwise):
 class BoucWen(NonlinearBlock):
     """Bouc-Wen hysteresis (seed 000 eq 2) as an engine block: input v (V), output G_h v − x_h.
 
-    The state is advanced with fixed RK4 sub-steps in the input increment (the model is
-    rate-independent), at least ``substeps`` per plant step and more when the increment is
-    large (see :mod:`piezokit.hysteresis._bouc_wen_kernel`).
+    Between plant steps the input is interpolated linearly and eq 2 is integrated exactly in
+    closed form (:mod:`piezokit.hysteresis._bouc_wen_kernel`): no sub-steps are needed, for
+    any increment (noise included), and the state stays within its bound.
     """
 
-    def __init__(self, params, name: str, *, substeps: int = 1, unit: str = "V") -> None:
+    def __init__(self, params, name: str, *, unit: str = "V") -> None:
         from piezokit.hysteresis.bouc_wen import BoucWenParams
 
         if not isinstance(params, BoucWenParams):
             raise ParameterError(f"params: expected BoucWenParams, got {type(params).__name__}")
         self.params = params
-        self.substeps = V.integer("substeps", substeps, minimum=1)
         super().__init__(name, (1,), (1,), input_labels=["v"], unit=unit)
 
     def pack(self, dt):
         # state: [x_h, v_prev]
-        return Packed(kinds.BOUC_WEN, self.params.pack(), np.array([self.substeps], np.int64),
-                      np.zeros(2), True)
+        return Packed(kinds.BOUC_WEN, self.params.pack(), np.zeros(0, np.int64), np.zeros(2), True)
 
 
 class Product(_Elementwise):
