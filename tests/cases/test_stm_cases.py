@@ -48,7 +48,8 @@ def test_topographic_image_correlates_with_the_surface(tmp_path):
 
     imgs = load_gwy(tmp_path / "run" / "topography.gwy")
     h = next(iter(imgs.values()))
-    assert h.units_z == "m" and h.xreal == pytest.approx(1e-6) and h.yreal == pytest.approx(2e-6)
+    # raster images have one row per scan line, rows centred on the lines: 6 rows of 0.4 um
+    assert h.units_z == "m" and h.xreal == pytest.approx(1e-6) and h.yreal == pytest.approx(6 * 2e-6 / 5)
 
 
 def test_reproduce_shortened_writes_report_and_json(tmp_path):

@@ -36,7 +36,8 @@ def register(app: typer.Typer) -> None:
         out_dir = out or Path("runs") / Path(label).stem
         summary = mod.run(sc, out_dir)
         con = Console()
-        tab = Table(title=f"{label}: {getattr(sc, 'title', '')}")
+        con.print(f"[bold]{label}[/bold]: {getattr(sc, 'title', '')}")
+        tab = Table()
         tab.add_column("metric")
         tab.add_column("value", justify="right")
         for k, v in summary.metrics.items():

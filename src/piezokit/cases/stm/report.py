@@ -94,8 +94,12 @@ def run_figures(run, out_dir: Path, images: dict) -> tuple[Figure, ...]:
     case_figure(run, out_dir / "scan.png")
     render_image_png(images["height"], out_dir / "topography.png",
                      title="Topography: z piezo displacement (mean removed)")
+    render_image_png(images["height_levelled"], out_dir / "topography_levelled.png",
+                     title="Topography, levelled (row lines / mean plane removed)")
     return (Figure("scan.png", "Displacements, errors, path and tunneling current (paper Figs 7–15 layout)"),
-            Figure("topography.png", "Topographic image recorded by the z loop (also topography.gwy)"))
+            Figure("topography.png", "Topographic image recorded by the z loop (also topography.gwy)"),
+            Figure("topography_levelled.png", "The same image after SPM levelling: what a user looks at "
+                   "first; the slow tilt the cross-coupling puts into z is removed"))
 
 
 def run_report(run, figures) -> Report:

@@ -147,10 +147,11 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
             figs.append((f, f"{traj}, case {case}: {R.CASE_TEXT[case]}"))
         r3 = runs[(traj, "III")]
         imgs, _ = S.topography(r3, r3.scenario.image.pixels)
-        render_image_png(imgs["height"], out_dir / f"topography_{traj}.png",
-                         title=f"{traj}, case III: z piezo displacement (mean removed)")
+        render_image_png(imgs["height_levelled"], out_dir / f"topography_{traj}.png",
+                         title=f"{traj}, case III: z piezo displacement, levelled")
         save_gwy(out_dir / f"topography_{traj}.gwy", imgs, title="Height")
-        figs.append((f"topography_{traj}.png", f"Topographic image, {traj} case III (also topography_{traj}.gwy)"))
+        figs.append((f"topography_{traj}.png", f"Topographic image, {traj} case III, after SPM levelling "
+                     f"(raw, levelled and u_z channels in topography_{traj}.gwy)"))
     improvement = []
     for traj in S.TRAJECTORIES:
         s2 = runs[(traj, "II")].metrics["sd_z_pA"]

@@ -239,16 +239,32 @@ def scan_metrics(res, win, traj, mdl: StmModel) -> dict:
 
 
 def topography(run: StmRun, pixels: int):
-    """Images of the z piezo displacement (m) and the z control effort u_z (V) on x–y, from the
-    measured tip positions, and the true surface image when it is a spatial surface."""
+    """Images on x–y of the z piezo displacement (m) and the z control effort u_z (V), from the
+    measured tip positions, as an SPM records them.
+
+    Raster scans give one image row per scan line from the trace (left-to-right) samples only,
+    so the staircase moves between lines and the retrace do not smear the image; spiral and
+    Lissajous scans are binned on the grid. ``height_levelled`` is the height after the usual
+    first processing step of SPM software (row alignment by a least-squares line per row for
+    rasters, mean-plane subtraction otherwise), which removes the slow tilt that the
+    cross-coupled x/y motion puts into z.
+    """
     res, win, traj = run.result, run.window, run.trajectory
     xmin, xmax, ymin, ymax = traj.bounds()
-    grid = scan.Grid(nx=pixels, ny=pixels, xreal=xmax - xmin, yreal=ymax - ymin, x0=xmin, y0=ymin)
     x, y = res["x"][win], res["y"][win]
     z = res["z_zp"][win]
-    imgs = {"height": scan.reconstruct(x, y, z - z.mean(), grid, fill="nearest", units_z="m"),
-            "u_z": scan.reconstruct(x, y, res["u"][win, 2], grid, fill="nearest", units_z="V")}
-    return imgs, grid
+    uz = res["u"][win, 2]
+    grid = scan.Grid(nx=pixels, ny=pixels, xreal=xmax - xmin, yreal=ymax - ymin, x0=xmin, y0=ymin)
+    path = traj.sample(res.time[win] - run.scenario.sim.settle) if isinstance(traj, scan.Raster) else None
+    if path is not None and (path.direction > 0).any() and (path.direction < 0).any():
+        height = scan.reconstruct_raster(traj, path, z - z.mean(), pixels, x=x, fill="nearest").trace
+        effort = scan.reconstruct_raster(traj, path, uz, pixels, x=x, fill="nearest", units_z="V").trace
+        levelled = scan.level_lines(height, "linear")
+    else:
+        height = scan.reconstruct(x, y, z - z.mean(), grid, fill="nearest", units_z="m")
+        effort = scan.reconstruct(x, y, uz, grid, fill="nearest", units_z="V")
+        levelled = scan.level_plane(height)
+    return {"height": height, "height_levelled": levelled, "u_z": effort}, grid
 
 
 def run(sc: Scenario, out_dir: Path) -> RunSummary:
