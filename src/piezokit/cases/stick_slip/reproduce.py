@@ -1,0 +1,56 @@
+"""``piezokit reproduce stick-slip``: seed 002 end to end on the virtual stick-slip axis.
+
+Builds the bench (:func:`piezokit.cases.stick_slip.plant.make_bench`) — the only place the
+virtual plant is touched — and hands it to the procedure, which sees nothing but the bench's
+measurements. Prints every reported quantity beside the paper's, writes ``report.html`` with
+its figures and ``results.json`` into ``out_dir``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from piezokit.cases.stick_slip import mixed, procedure, stepping
+from piezokit.cases.stick_slip.plant import make_bench
+
+
+def _print_table(quantities) -> None:
+    w = max(len(q.name) for q in quantities)
+    print(f"{'quantity':<{w}}  {'ours':>10}  {'paper':>9}  unit")
+    for q in quantities:
+        paper = "—" if q.paper is None else f"{q.paper:.4g}"
+        print(f"{q.name:<{w}}  {q.ours:>10.4g}  {paper:>9}  {q.unit}")
+
+
+def run(*, duration: float = 4.5) -> tuple[dict, list]:
+    """Run the whole procedure on a fresh bench; return (steps by name, all quantities)."""
+    bench = make_bench()
+    s = {}
+    s["presliding"] = procedure.identify_presliding(bench)
+    s["hysteresis"] = procedure.identify_hysteresis(bench)
+    s["design"] = procedure.design_scanning(bench, s["presliding"], s["hysteresis"])
+    s["scanning"] = procedure.scanning_steps(bench, s["design"])
+    s["stepping"] = stepping.stepping_experiments(bench)
+    s["mixed"] = mixed.mixed_experiments(bench, s["design"], s["hysteresis"], s["stepping"], duration=duration)
+    return s, [q for st in s.values() for q in st.quantities]
+
+
+def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
+    """Run the case, write the report into ``out_dir``, print the table unless ``as_json``."""
+    from piezokit.cases.stick_slip.report import write_report
+
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    steps, quantities = run()
+    wall = time.perf_counter() - t0
+    path = write_report(steps, quantities, out_dir, wall)
+    result = {"case": "stick-slip", "seed": "002", "wall_time_s": time.perf_counter() - t0,
+              "report": str(path), "quantities": [q.to_dict() for q in quantities]}
+    (out_dir / "results.json").write_text(json.dumps(result, indent=2, ensure_ascii=False), encoding="utf-8")
+    if not as_json:
+        _print_table(quantities)
+        print(f"\nreport: {path}   ({result['wall_time_s']:.1f} s)")
+    return result
