@@ -151,8 +151,10 @@ def write_reproduce_report(result: dict, figs, out_dir: Path) -> Path:
     imp = tuple((r["trajectory"], f"{r['improvement_pct']:.1f}", r["paper_improvement_pct"])
                 for r in result["improvement"])
     st = result["step"]
-    step_rows = (("nonlinear engine (0.25 → 0.5 nA)", f"{st['nonlinear']['settling_ms']:.3f}",
+    step_rows = (("nonlinear engine, true i_t (0.25 → 0.5 nA)", f"{st['nonlinear']['settling_ms']:.3f}",
                   f"{st['nonlinear']['overshoot_pct']:.2f}"),
+                 ("nonlinear engine, sensed i_t (current sensor output / G_zc)",
+                  f"{st['nonlinear_sensed']['settling_ms']:.3f}", f"{st['nonlinear_sensed']['overshoot_pct']:.2f}"),
                  ("linear design loop (eq 13)", f"{st['linear']['settling_ms']:.3f}", f"{st['linear']['overshoot_pct']:.2f}"),
                  ("paper Fig 16", "≈0.2", "≈0"))
     var = tuple((v["reading"], v["case"], f"{v['scan_s']:g}", f"{v['mae_x_nm']:.2f}", f"{v['mae_y_nm']:.2f}",

@@ -71,6 +71,10 @@ def _step(ds, mdl) -> dict:
     d = build_diagram(m, ds.controller("mimo"), dt, current_ref=lambda t: np.where(t >= t0, ip, ip / 2))
     res = d.build().simulate(dur, log_every=1)
     nl = MT.step_figures(res.time, res["i_t"], t0, ip / 2, ip)
+    # the current as the current sensor reports it (13 kHz, G_zc): what a user sees and, most
+    # likely, what the paper's Fig 16 plots; the true current's µs spikes are filtered out
+    g_zc = float(control.dcgain(m.current_sensor()))
+    sensed = MT.step_figures(res.time, res["v_z"] / g_zc, t0, ip / 2, ip)
     G = loop_plant(ds.coupling, ds.frequency_unit)
     K = control.ss(ds.mimo.K)
     cl = control.feedback(control.series(K, G), np.eye(3), sign=-1)
@@ -78,7 +82,7 @@ def _step(ds, mdl) -> dict:
     yl = control.step_response(cl[2, 2], tl).outputs.reshape(-1)
     lin = MT.step_figures(tl, yl, 0.0, 0.0, float(yl[-1]))
     k = res.time >= t0 - 2e-4
-    return {"nonlinear": nl, "linear": lin,
+    return {"nonlinear": nl, "nonlinear_sensed": sensed, "linear": lin,
             "curves": {"nonlinear engine, eq 12 (0.25 → 0.5 nA)": (res.time[k] - t0, res["i_t"][k]),
                        "linear design loop, eq 13 (scaled 0.25 → 0.5 nA)": (tl, ip / 2 + ip / 2 * yl / yl[-1])}}
 
@@ -202,8 +206,10 @@ def print_tables(result: dict) -> None:
         t.add_row(r["trajectory"], f"{r['improvement_pct']:.1f}", f"{r['paper_improvement_pct']:.1f}")
     con.print(t)
     st = result["step"]
-    con.print(f"current step (case III): nonlinear settling {st['nonlinear']['settling_ms']:.3f} ms, overshoot "
-              f"{st['nonlinear']['overshoot_pct']:.2f} %; linear design loop {st['linear']['settling_ms']:.3f} ms, "
+    con.print(f"current step (case III): nonlinear, true i_t: settling {st['nonlinear']['settling_ms']:.3f} ms, "
+              f"overshoot {st['nonlinear']['overshoot_pct']:.2f} %; nonlinear, sensed i_t: "
+              f"{st['nonlinear_sensed']['settling_ms']:.3f} ms, {st['nonlinear_sensed']['overshoot_pct']:.2f} %; "
+              f"linear design loop {st['linear']['settling_ms']:.3f} ms, "
               f"{st['linear']['overshoot_pct']:.2f} %; paper ≈0.2 ms, ≈0 %")
     t = Table(title="Readings that change the result (raster)")
     for c in ("reading", "case", "scan s", "MAE x nm", "MAE y nm", "SD i_t pA", "in ±5 %"):
