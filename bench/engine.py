@@ -50,9 +50,11 @@ def python_control_loop(sc: single_axis.Scenario) -> control.InterconnectedSyste
 def bench_default(sc: single_axis.Scenario) -> dict:
     model = single_axis.build(sc).build()
     model.simulate(1e-3)  # load the compiled kernel (cached on disk after the first run)
-    t0 = time.perf_counter()
-    ours = model.simulate(sc.sim.duration, log_every=1)
-    t_ours = time.perf_counter() - t0
+    t_ours = np.inf
+    for _ in range(5):  # best of 5: the run is short, the machine is shared
+        t0 = time.perf_counter()
+        ours = model.simulate(sc.sim.duration, log_every=1)
+        t_ours = min(t_ours, time.perf_counter() - t0)
     sysc = python_control_loop(sc)
     t = ours.time
     r = sc.sensor.gain * sc.reference.range * single_axis.triangle(t, sc.reference.line_rate)
@@ -135,9 +137,11 @@ def forty_state_loop(sample_rate: float) -> sim.CompiledDiagram:
 def bench_forty(sample_rate: float, duration: float = 0.2) -> dict:
     m = forty_state_loop(sample_rate)
     m.simulate(1e-3)
-    t0 = time.perf_counter()
-    m.simulate(duration, log_every=100)
-    wall = time.perf_counter() - t0
+    wall = np.inf
+    for _ in range(3):  # best of 3
+        t0 = time.perf_counter()
+        m.simulate(duration, log_every=100)
+        wall = min(wall, time.perf_counter() - t0)
     n_bw = int(np.count_nonzero(m.kind == sim_kinds.BOUC_WEN))
     return dict(states=m.n_linear_states + n_bw, wall=wall, rt_factor=duration / wall, steps_per_s=duration / 1e-6 / wall)
 
