@@ -128,8 +128,11 @@ def identify_hysteresis(bench) -> StepResult:
     approximation of the loop (§3.1.2–3.1.3, Fig 5–6).
 
     Readings: the sines are one-sided, v = A (1 − cos 2π·50 t)/2 (the piezo range is 0–100 V),
-    three periods per amplitude, the first period discarded from the fit (it holds the virgin
-    curve). a_m and a_M are the smallest and largest local slopes dx/dv of the identified model
+    three periods per amplitude, the whole 100 V record fitted, virgin curve included: the
+    initial loading is what pins down the dead-zone (output) part of the MPI model — fitted on
+    the closed loops alone, the dead-zone weights came out as a near-cancelling ±21 pair that
+    matched the 100 V loop to 0.07 % but predicted the 50 V loop with a 126 % error; with the
+    virgin curve the weights stay O(1) and the 50 V validation error is ~1.5 %. a_m and a_M are the smallest and largest local slopes dx/dv of the identified model
     along the 100 V major loop (just after a reversal / near the tip), a0 = (a_m + a_M)/2 the mean
     slope (the nominal gain of the multiplicative uncertainty), b0 the intercept of the line of
     slope a0 through the loop centre.
@@ -143,10 +146,10 @@ def identify_hysteresis(bench) -> StepResult:
         rec[amp] = bench.measure(np.r_[np.zeros(50), v])
     u = np.concatenate([rec[a].voltage[50:] for a in (100.0, 50.0)])
     y = np.concatenate([rec[a].position[50:] - rec[a].position[0] for a in (100.0, 50.0)])
-    # fit on the 100 V record after its first period, and the whole 50 V record (memory reset)
-    # decimated by 4 (125 points per 50 Hz period) to keep the fit fast
+    # fit on the whole 100 V record from rest (virgin curve included, see the docstring),
+    # decimated by 4 (125 points per 50 Hz period) to keep the fit fast; 50 V is the validation
     f100 = fit_mpi(rec[100.0].voltage[50::4], (rec[100.0].position[50:] - rec[100.0].position[0])[::4],
-                   n=16, m=16, skip=n // 4)
+                   n=16, m=16, skip=0)
     mdl = f100.model
     vv = rec[100.0].voltage[50 + n:]
     yy = simulate_mpi(mdl, rec[100.0].voltage[50:]).output[n:] + f100.offset
