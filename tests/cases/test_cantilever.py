@@ -37,7 +37,7 @@ def q(run, prefix):
 # ------------------------------------------------------------------ the bench hides the plant
 
 @pytest.mark.parametrize("module", ["procedure", "characterize", "synthesis", "closed_loop", "report",
-                                    "results"])
+                                    "../results"])   # results.py moved to the shared piezokit.cases.results
 def test_procedure_modules_do_not_import_the_plant(module):
     tree = ast.parse((PKG / f"{module}.py").read_text())
     for node in ast.walk(tree):

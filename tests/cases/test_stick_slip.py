@@ -90,7 +90,7 @@ def test_internal_model_switch_has_smaller_transient(case):
 def test_json_has_every_quantity(tmp_path, case):
     import json
 
-    from piezokit.cases.cantilever.results import Quantity  # noqa: F401
+    from piezokit.cases.results import Quantity  # noqa: F401
 
     _, q = case
     names = {"Fig 3b resonance 1 (ARMAX poles)", "§3.1.3 mean slope a0", "§3.2.3 γ_x of the H∞ design",

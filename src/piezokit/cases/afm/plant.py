@@ -51,7 +51,8 @@ import numpy as np
 
 from piezokit import hysteresis as H
 from piezokit import sim
-from piezokit.errors import DiagramError, ParameterError
+from piezokit.cases.bench import LoopWiring, closed_loop_diagram, open_loop_diagram
+from piezokit.errors import ParameterError
 from piezokit.scan import StripeGrating
 
 #: Capacitive sensor sample period (s), seed 004 §4; the plant and the controller run at it.
@@ -166,52 +167,11 @@ class Measurement:
     y: np.ndarray
 
 
-_ALLOWED = (sim.Source, sim.Sum, sim.Gain, sim.Saturation, sim.Hysteresis, sim.Delay)
-
-
-class LoopWiring:
-    """What a controller may touch when it is closed around the scanner (the AFM's controller).
-
-    Attributes
-    ----------
-    actuator : InputPort
-        Two voltages [u_x, u_y] (V; the bench clips to ±160 V).
-    sensor : OutputPort
-        Two capacitive measurements [x, y] (µm at the sensor).
-
-    Blocks may be sources, sums, gains, saturations, hysteresis operators (the feedforward),
-    delays and *discrete* LTI systems sampled at 50 µs.
-    """
-
-    def __init__(self, d: sim.Diagram, actuator, sensor) -> None:
-        self._d = d
-        self.actuator = actuator.inputs[0]
-        self.sensor = sensor.output
-
-    def add(self, block):
-        """Add a controller block (see the class note for what is allowed)."""
-        if isinstance(block, sim.LTI):
-            if abs(block.sample_period - SAMPLE_PERIOD) > 1e-12:
-                raise DiagramError(f"{block.name}: controller systems must be discrete at "
-                                   f"dt = {SAMPLE_PERIOD:g} s, got dt = {block.sample_period:g}")
-        elif not isinstance(block, _ALLOWED):
-            raise DiagramError(f"{block.name}: {type(block).__name__} blocks cannot run on the controller")
-        if block.name.startswith("p_") or block.name in ("actuator", "sensor"):
-            raise DiagramError(f"{block.name}: name reserved by the bench")
-        return self._d.add(block)
-
-    def connect(self, src, dst) -> None:
-        """Wire two ports (controller ports, ``actuator`` or ``sensor``)."""
-        for port in (src, dst):
-            if port.block.name.startswith("p_"):
-                raise DiagramError("connect: plant internals are not accessible")
-        self._d.connect(src, dst)
-
-    def probe(self, port, name: str, unit: str = "") -> None:
-        """Log a controller signal."""
-        if port.block.name.startswith("p_") or name.startswith("p_"):
-            raise DiagramError("probe: plant internals are not accessible")
-        self._d.probe(port, name, unit)
+#: What the AFM's controller may run around the scanner (:class:`~piezokit.cases.bench.LoopWiring`):
+#: sources, sums, gains, saturations, hysteresis operators (the feedforward), delays and *discrete*
+#: LTI systems sampled at 50 µs.
+_WIRING = {"sample_rate": 1.0 / SAMPLE_PERIOD,
+           "allowed": (sim.Source, sim.Sum, sim.Gain, sim.Saturation, sim.Hysteresis, sim.Delay)}
 
 
 class Bench:
@@ -269,7 +229,9 @@ class Bench:
         ----------
         attach : callable
             ``attach(wiring)`` adds the controller blocks with ``wiring.add`` and wires them to
-            ``wiring.sensor`` / ``wiring.actuator`` (see :class:`LoopWiring`).
+            ``wiring.sensor`` (two capacitive measurements [x, y], µm at the sensor) /
+            ``wiring.actuator`` (two voltages [u_x, u_y], V; the bench clips to ±160 V); see
+            :class:`LoopWiring`.
         duration : float
             s.
 
@@ -292,24 +254,17 @@ def make_bench(seed: int = 1) -> Bench:
 
     def open_loop(u, k):
         if "ol" not in compiled:
-            d = sim.Diagram(dt)
-            src = d.add(sim.Source(np.zeros((2, 2)), "u_in", width=2, unit="V"))
-            sat, sensor = plant.add_to(d)
-            d.connect(src.output, sat.inputs[0])
-            d.probe(sat.output, "U", "V")
-            d.probe(sensor.output, "XY", "um")
-            compiled["ol"] = d.build()
+            src = sim.Source(np.zeros((2, 2)), "u_in", width=2, unit="V")
+            compiled["ol"] = open_loop_diagram(dt, plant.add_to, src, actuator_probe=("U", "V"),
+                                               sensor_probe=("XY", "um"))
         n = u.shape[0]
         res = compiled["ol"].simulate((n - 1) * dt, inputs={"u_in": u}, seed=seed * 100003 + k)
         return res.time[:n], res["U"][:n], res["XY"][:n]
 
     def closed_loop(attach, duration, k):
-        d = sim.Diagram(dt)
-        sat, sensor = plant.add_to(d)
-        attach(LoopWiring(d, sat, sensor))
-        d.probe(sensor.output, "XY", "um")
-        d.probe(sat.output, "U", "V")
-        res = d.build().simulate(duration, seed=seed * 100003 + k)
+        m = closed_loop_diagram(dt, plant.add_to, attach, sensor_probe=("XY", "um"), actuator_probe=("U", "V"),
+                                **_WIRING)
+        res = m.simulate(duration, seed=seed * 100003 + k)
         xs = res["p_true_x"] * LEVER * 1e-6
         ys = res["p_true_y"] * LEVER * 1e-6
         rng = np.random.default_rng(seed * 7919 + k)

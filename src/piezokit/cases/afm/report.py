@@ -7,30 +7,15 @@ from pathlib import Path
 import numpy as np
 
 from piezokit.cases.afm import procedure as P
+from piezokit.cases.results import pyplot, quantity_table, save_figure
 from piezokit.io.gwy import save_gwy
-from piezokit.report.html import Figure, Report, Table, write_html
+from piezokit.report.html import Figure, Report, write_html
 from piezokit.scan import render_image_png
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> str:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    _plt().close(fig)
-    return path.name
 
 
 def fig_records(ident, out: Path) -> str:
     """The identification records (input vs preprocessed output) and the fit of eq 8."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
     for a, key, title in ((ax[0], "step1", "step I: 5 Hz, 150 V p-p"), (ax[1], "step2", "steps II-III: eq 9")):
         u, y = ident.records["pre"][key]
@@ -45,12 +30,12 @@ def fig_records(ident, out: Path) -> str:
     ax[2].set(xlabel="t (ms)", ylabel="V", title=f"identified model on eq 9, RMS {f.rms:.2f} V")
     ax[2].legend(fontsize=8)
     ax[2].grid(alpha=0.3)
-    return _save(fig, out / "fig_identification.png")
+    return save_figure(fig, out / "fig_identification.png")
 
 
 def fig_verification(ident, out: Path) -> str:
     """Fig. 5: actual vs modelled input on a third record (10 + 17 + 29 Hz, 40 V each)."""
-    plt = _plt()
+    plt = pyplot()
     v = ident.verification
     fig, ax = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
     n = 8000
@@ -63,12 +48,12 @@ def fig_verification(ident, out: Path) -> str:
     ax[1].set(xlabel="t (s, from the first kept sample at 1 s)", ylabel="error (V)")
     for a in ax:
         a.grid(alpha=0.3)
-    return _save(fig, out / "fig05_verification.png")
+    return save_figure(fig, out / "fig05_verification.png")
 
 
 def fig_tracking(tracking, label: str, number: int, title: str, out: Path) -> str:
     """Figs. 6-8: desired and actual trajectory, tracking error, for each strategy."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     n = 8000
     ff = tracking[(label, "piinv")]
@@ -85,12 +70,12 @@ def fig_tracking(tracking, label: str, number: int, title: str, out: Path) -> st
     for a in ax:
         a.legend(fontsize=7, ncol=2)
         a.grid(alpha=0.3)
-    return _save(fig, out / f"fig{number:02d}_tracking_{label}.png")
+    return save_figure(fig, out / f"fig{number:02d}_tracking_{label}.png")
 
 
 def fig_images(imaging, out: Path) -> str:
     """Fig. 9: the four strategies' images (a) open loop (b) PID (c) PIINV (d) PIINV + PID."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(9.5, 9))
     for a, s, tag in zip(ax.ravel(), P.STRATEGIES, "abcd"):
         im = imaging.images[s]
@@ -103,11 +88,7 @@ def fig_images(imaging, out: Path) -> str:
             if ext[0] <= e <= ext[1]:
                 a.axvline(e, color="c", lw=0.6)
     fig.suptitle("Fig. 9 — spiral scans of the stripe grating (cyan: true stripe edges)")
-    return _save(fig, out / "fig09_images.png")
-
-
-def _rows(quantities):
-    return tuple((q.name, q.ours, "—" if q.paper is None else q.paper, q.unit, q.note) for q in quantities)
+    return save_figure(fig, out / "fig09_images.png")
 
 
 def write_report(ident, tracking, imaging, quantities, out: Path, intro: str, sections) -> Path:
@@ -126,7 +107,7 @@ def write_report(ident, tracking, imaging, quantities, out: Path, intro: str, se
         render_image_png(imaging.images[s], out / f"image_{s}.png", title=f"spiral, {P.LABELS[s]}")
     render_image_png(imaging.truth, out / "image_truth.png", title="grating (truth on the same grid)")
     save_gwy(out / "images.gwy", {P.LABELS[s]: imaging.images[s] for s in P.STRATEGIES} | {"truth": imaging.truth})
-    tables = (Table("Ours beside the paper", ("quantity", "ours", "paper", "unit", "note"), _rows(quantities)),)
+    tables = (quantity_table(quantities, "Ours beside the paper"),)
     rep = Report(title="Seed 004 — direct-inverse RDPI tracking control of an AFM tube scanner", intro=intro,
                  tables=tables, figures=tuple(figs), sections=tuple(sections))
     return write_html(rep, out / "report.html")

@@ -8,13 +8,12 @@ writes ``report.html`` (figures), ``images.gwy`` and ``results.json`` into ``out
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 from piezokit.cases.afm import procedure as P
 from piezokit.cases.afm.plant import make_bench
-from piezokit.cases.cantilever.results import Quantity
+from piezokit.cases.results import Quantity, write_results
 from piezokit.hysteresis.rate_dependent_pi import _SEED004_B, _SEED004_C, _SEED004_G, _SEED004_K
 
 READINGS = (
@@ -110,14 +109,6 @@ def _quantities(ident, tracking, imaging) -> list:
     return q
 
 
-def _print_table(quantities) -> None:
-    w = max(len(x.name) for x in quantities)
-    print(f"{'quantity':<{w}}  {'ours':>10}  {'paper':>9}  unit")
-    for x in quantities:
-        paper = "—" if x.paper is None else f"{x.paper:.4g}"
-        print(f"{x.name:<{w}}  {x.ours:>10.4g}  {paper:>9}  {x.unit}")
-
-
 def run(*, seed: int = 1):
     """Run the procedure on a fresh bench; return (identification, tracking, imaging, quantities)."""
     bench = make_bench(seed)
@@ -141,12 +132,6 @@ def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
              f"records; the paper's values are shown for comparison only.")
     sections = [(h, t[0]) for h, t in READINGS]
     path = write_report(ident, tracking, imaging, quantities, out_dir, intro, sections)
-    result = {"case": "afm", "seed": "004", "wall_time_s": time.perf_counter() - t0, "report": str(path),
-              "quantities": [x.to_dict() for x in quantities],
-              "model": ident.fit.model.to_dict()}
-    (out_dir / "results.json").write_text(json.dumps(result, indent=2, ensure_ascii=False), encoding="utf-8")
-    if not as_json:
-        _print_table(quantities)
-        print(f"\nreport: {path}   ({result['wall_time_s']:.1f} s)")
-    return result
+    return write_results(out_dir, case="afm", seed="004", started=t0, report=path, quantities=quantities,
+                         as_json=as_json, model=ident.fit.model.to_dict())
 

@@ -18,7 +18,7 @@ import numpy as np
 from piezokit import sim
 from piezokit.cases.cantilever import characterize as C
 from piezokit.cases.cantilever.procedure import F_MAX_Y, F_MAX_Z, Y_RANGE, Z_RANGE, Feedforward
-from piezokit.cases.cantilever.results import StepResult
+from piezokit.cases.results import StepResult
 
 #: Step schedule (time s, axis, new reference µm) of the series of Fig. 25.
 SCHEDULE = ((0.05, "y", +Y_RANGE), (0.35, "z", +Z_RANGE), (0.65, "y", -Y_RANGE), (0.95, "z", -Z_RANGE))
@@ -50,14 +50,14 @@ def make_attach(ff: Feedforward, kd_y, kd_z, ref_y, ref_z, fs: float, *, feedbac
                 rv = k.output
             else:
                 rv = r.output
-            w.probe(rv, f"{axis}_RV")
+            w.probe(rv, f"{axis}_RV", "um")
             if axis == "Y" and ff.shaper_y is not None:
                 shp = w.add(sim.LTI(_fir(ff.shaper_y, fs), "shaper_Y", unit="um"))
                 w.connect(rv, shp.input)
                 rv = shp.output
             w.connect(rv, inv.input)
             w.connect(inv.output, w.actuator[i])
-            w.probe(r.output, f"ref_{axis}")
+            w.probe(r.output, f"ref_{axis}", "um")
 
     return attach
 

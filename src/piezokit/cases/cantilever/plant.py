@@ -52,7 +52,8 @@ import numpy as np
 
 from piezokit import hysteresis as H
 from piezokit import sim
-from piezokit.errors import DiagramError, ParameterError
+from piezokit.cases.bench import LoopWiring, closed_loop_diagram, open_loop_diagram
+from piezokit.errors import ParameterError
 
 #: dSPACE sample rate of the seed (Hz); the plant runs at this step.
 SAMPLE_RATE = 5000.0
@@ -233,55 +234,12 @@ class Measurement:
     f_z: np.ndarray
 
 
-_ALLOWED = (sim.Source, sim.Step, sim.Sine, sim.Sum, sim.Gain, sim.Saturation, sim.Hysteresis,
-            sim.Quantizer, sim.Delay)
-
-
-class LoopWiring:
-    """What a controller may touch when it is closed around the bench (the dSPACE board).
-
-    Attributes
-    ----------
-    actuator : InputPort
-        Two voltages [V_Y, V_Z] (V; the bench clips to ±100 V).
-    sensor : OutputPort
-        Two measurements [Y, Z] (µm).
-
-    Blocks may be sources, sums, gains, saturations, hysteresis operators, delays and
-    *discrete* LTI systems sampled at 5 kHz: the controller is digital.
-    """
-
-    def __init__(self, d: sim.Diagram, actuator, sensor) -> None:
-        self._d = d
-        self.actuator = actuator.inputs[0]
-        self.sensor = sensor.output
-
-    def add(self, block):
-        """Add a controller block (see the class note for what is allowed)."""
-        if isinstance(block, sim.LTI):
-            if abs(block.sample_period - 1.0 / SAMPLE_RATE) > 1e-12:
-                raise DiagramError(f"{block.name}: controller systems must be discrete at "
-                                   f"{SAMPLE_RATE:g} Hz (dt = {1 / SAMPLE_RATE:g} s), got dt = "
-                                   f"{block.sample_period:g}")
-        elif not isinstance(block, _ALLOWED):
-            raise DiagramError(f"{block.name}: {type(block).__name__} blocks cannot run on the "
-                               "controller board")
-        if block.name.startswith("p_") or block.name in ("actuator", "sensor", "f_y", "f_z"):
-            raise DiagramError(f"{block.name}: name reserved by the bench")
-        return self._d.add(block)
-
-    def connect(self, src, dst) -> None:
-        """Wire two ports (controller ports, ``actuator`` or ``sensor``)."""
-        for port in (src, dst):
-            if port.block.name.startswith("p_"):
-                raise DiagramError("connect: plant internals are not accessible")
-        self._d.connect(src, dst)
-
-    def probe(self, port, name: str, unit: str = "um") -> None:
-        """Log a controller signal."""
-        if port.block.name.startswith("p_"):
-            raise DiagramError("probe: plant internals are not accessible")
-        self._d.probe(port, name, unit)
+#: What the dSPACE board may run around the bench (:class:`~piezokit.cases.bench.LoopWiring`):
+#: sources, sums, gains, saturations, hysteresis operators, quantizers, delays and *discrete* LTI
+#: systems sampled at 5 kHz (the controller is digital); ``f_y``, ``f_z`` are the bench's.
+_WIRING = {"sample_rate": SAMPLE_RATE, "reserved_names": ("f_y", "f_z"),
+           "allowed": (sim.Source, sim.Step, sim.Sine, sim.Sum, sim.Gain, sim.Saturation, sim.Hysteresis,
+                       sim.Quantizer, sim.Delay)}
 
 
 class Bench:
@@ -351,7 +309,8 @@ class Bench:
         ----------
         attach : callable
             ``attach(wiring)`` adds the controller blocks with ``wiring.add`` and wires them to
-            ``wiring.sensor`` / ``wiring.actuator`` (see :class:`LoopWiring`).
+            ``wiring.sensor`` (two measurements [Y, Z], µm) / ``wiring.actuator`` (two voltages
+            [V_Y, V_Z], V; the bench clips to ±100 V); see :class:`LoopWiring`.
         duration : float
             s.
         f_y, f_z : float, callable or (t, v) table
@@ -374,25 +333,18 @@ def make_bench(seed: int = 1) -> Bench:
 
     def open_loop(v, fy, fz, k):
         if "ol" not in compiled:
-            d = sim.Diagram(dt)
-            vin = d.add(sim.Source(np.zeros((2, 2)), "v_in", width=2, unit="V"))
-            sat, sensor = plant.add_to(d, 0.0, 0.0)
-            d.connect(vin.output, sat.inputs[0])
-            d.probe(sat.output, "V", "V")
-            d.probe(sensor.output, "YZ", "um")
-            compiled["ol"] = d.build()
+            compiled["ol"] = open_loop_diagram(
+                dt, lambda d: plant.add_to(d, 0.0, 0.0), sim.Source(np.zeros((2, 2)), "v_in", width=2, unit="V"),
+                actuator_probe=("V", "V"), sensor_probe=("YZ", "um"))
         m = compiled["ol"]
         n = v.shape[0]
         res = m.simulate((n - 1) * dt, inputs={"v_in": v, "f_y": fy, "f_z": fz}, seed=seed * 100003 + k)
         return res.time[:n], res["V"][:n], res["YZ"][:n]
 
     def closed_loop(attach, duration, fy, fz, k):
-        d = sim.Diagram(dt)
-        sat, sensor = plant.add_to(d, fy, fz)
-        attach(LoopWiring(d, sat, sensor))
-        d.probe(sensor.output, "YZ", "um")
-        d.probe(sat.output, "V", "V")
-        res = d.build().simulate(duration, seed=seed * 100003 + k)
+        m = closed_loop_diagram(dt, lambda d: plant.add_to(d, fy, fz), attach, sensor_probe=("YZ", "um"),
+                                actuator_probe=("V", "V"), **_WIRING)
+        res = m.simulate(duration, seed=seed * 100003 + k)
         sig = {k2: v2 for k2, v2 in res.signals.items() if k2 not in ("YZ",)}
         sig["Y"], sig["Z"] = res["YZ"][:, 0], res["YZ"][:, 1]
         units = {k2: res.units.get(k2, "um") for k2 in sig}

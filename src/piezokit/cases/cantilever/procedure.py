@@ -28,7 +28,7 @@ import numpy as np
 
 from piezokit import hysteresis as H
 from piezokit.cases.cantilever import characterize as C
-from piezokit.cases.cantilever.results import StepResult
+from piezokit.cases.results import StepResult
 from piezokit.design.shaping import Shaper, binomial_shaper, residual_vibration
 from piezokit.ident.hysteresis import fit_pi
 from piezokit.ident.linear import fit_armax, fit_step_second_order

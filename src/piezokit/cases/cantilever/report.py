@@ -7,27 +7,12 @@ from pathlib import Path
 import control
 import numpy as np
 
-from piezokit.report.html import Figure, Report, Table, write_html
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> str:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    _plt().close(fig)
-    return path.name
+from piezokit.cases.results import pyplot, quantity_table, save_figure
+from piezokit.report.html import Figure, Report, write_html
 
 
 def _grid(title: str, rows=2, cols=2, size=(9.5, 7)):
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(rows, cols, figsize=size, squeeze=False)
     fig.suptitle(title)
     for a in ax.ravel():
@@ -48,7 +33,7 @@ def fig_loops(s1, out: Path) -> str:
         a.set_xlabel(xl)
         a.set_ylabel(yl)
         a.legend(fontsize=8)
-    return _save(fig, out / "fig05_hysteresis.png")
+    return save_figure(fig, out / "fig05_hysteresis.png")
 
 
 def fig_pi(s2, out: Path) -> str:
@@ -71,7 +56,7 @@ def fig_pi(s2, out: Path) -> str:
         ax[j, 2].plot(r, cross, lw=0.7)
         ax[j, 2].set_xlabel(f"{A}_RH (µm)")
         ax[j, 2].set_ylabel(f"{B} (µm)")
-    return _save(fig, out / "fig07_08_pi_compensation.png")
+    return save_figure(fig, out / "fig07_08_pi_compensation.png")
 
 
 def fig_steps(steps: dict, title: str, name: str, out: Path, fit=None, t0=0.02) -> str:
@@ -90,11 +75,11 @@ def fig_steps(steps: dict, title: str, name: str, out: Path, fit=None, t0=0.02) 
             y = np.asarray(control.step_response(fit.to_tf() * r[-1], tt).outputs).ravel()
             ax[0, 0].plot(1e3 * (tt + t0), y, "--", lw=0.8, label="eq 4 model (Fig. 12)")
             ax[0, 0].legend(fontsize=8)
-    return _save(fig, out / name)
+    return save_figure(fig, out / name)
 
 
 def fig_shaper(s3, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
     for k, (t, r, m) in s3.data["shaped_steps"].items():
         if k in (1, 2, 4):
@@ -113,7 +98,7 @@ def fig_shaper(s3, out: Path) -> str:
     ax[1].legend(fontsize=8)
     for a in ax:
         a.grid(alpha=0.3, which="both")
-    return _save(fig, out / "fig13_14_shaper.png")
+    return save_figure(fig, out / "fig13_14_shaper.png")
 
 
 def fig_planes(s4, out: Path) -> str:
@@ -138,7 +123,7 @@ def fig_planes(s4, out: Path) -> str:
         a.set_xlabel(xl)
         a.set_ylabel(yl)
         a.legend(fontsize=7)
-    return _save(fig, out / "fig17_static_planes.png")
+    return save_figure(fig, out / "fig17_static_planes.png")
 
 
 def fig_creep(s4, out: Path) -> str:
@@ -150,11 +135,11 @@ def fig_creep(s4, out: Path) -> str:
         a.set_title(lab, fontsize=9)
         a.set_xlabel("time (s)")
         a.set_ylabel("µm")
-    return _save(fig, out / "fig18_creep.png")
+    return save_figure(fig, out / "fig18_creep.png")
 
 
 def fig_armax(s4, out: Path, t0=0.02) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     for a, axis in zip(ax, ("y", "z")):
         t, r, m = s4.data["steps"][axis]
@@ -169,12 +154,12 @@ def fig_armax(s4, out: Path, t0=0.02) -> str:
         a.set_title(f"Fig. 21 — {axis.upper()}_RV step", fontsize=10)
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    return _save(fig, out / "fig21_armax.png")
+    return save_figure(fig, out / "fig21_armax.png")
 
 
 def fig_series(s6, out: Path) -> str:
     res = s6.data["series"]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for a, axis in zip(ax, ("Y", "Z")):
         a.plot(res.time, res[f"ref_{axis}"], "k--", lw=0.8, label=f"{axis}_R")
@@ -184,12 +169,12 @@ def fig_series(s6, out: Path) -> str:
         a.legend(fontsize=8)
     ax[1].set_xlabel("time (s)")
     fig.suptitle("Fig. 25 — closed loop (feedforward + H∞ feedback) on the virtual cantilever")
-    return _save(fig, out / "fig25_closed_loop_steps.png")
+    return save_figure(fig, out / "fig25_closed_loop_steps.png")
 
 
 def fig_zoom(s6, out: Path) -> str:
     res = s6.data["series"]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     for rd in s6.data["readings"]:
         a = ax[0] if rd["axis"] == "y" else ax[1]
@@ -204,12 +189,12 @@ def fig_zoom(s6, out: Path) -> str:
         a.set_title(f"Fig. 26 — zoom of the {axis} steps (2 % band shaded)", fontsize=10)
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    return _save(fig, out / "fig26_zoom.png")
+    return save_figure(fig, out / "fig26_zoom.png")
 
 
 def fig_harmonic(s6, out: Path) -> str:
     f, h = s6.data["harmonic"]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     ax[0].semilogx(f, h["YY"], "o-", ms=3, label="|Y/Y_R|")
     ax[0].semilogx(f, h["ZY"], "s-", ms=3, label="|Z/Y_R|")
@@ -223,12 +208,12 @@ def fig_harmonic(s6, out: Path) -> str:
         a.set_title(t, fontsize=10)
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=8)
-    return _save(fig, out / "fig27_harmonic.png")
+    return save_figure(fig, out / "fig27_harmonic.png")
 
 
 def fig_force(s6, out: Path) -> str:
     res = s6.data["force"]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     for a, axis, lim in zip(ax, ("Y", "Z"), (1.0, 2.0)):
         a.plot(res.time, res[axis], lw=0.9)
@@ -237,7 +222,7 @@ def fig_force(s6, out: Path) -> str:
         a.grid(alpha=0.3)
     ax[1].set_xlabel("time (s)")
     fig.suptitle("Manipulation forces in regulation: F_Y = 20 mN at 0.05 s, F_Z = 5 mN at 0.35 s")
-    return _save(fig, out / "force_rejection.png")
+    return save_figure(fig, out / "force_rejection.png")
 
 
 def write_report(steps: dict, quantities: list, out: Path, intro: str, sections) -> Path:
@@ -261,9 +246,8 @@ def write_report(steps: dict, quantities: list, out: Path, intro: str, sections)
         Figure(fig_harmonic(s6, out), "Fig. 27: closed-loop harmonic responses"),
         Figure(fig_force(s6, out), "Manipulation-force rejection (the d of eq 17–18)"),
     ]
-    rows = tuple((q.name, q.ours, "—" if q.paper is None else q.paper, q.unit, q.note) for q in quantities)
     rep = Report(title="Seed 001 — 2-DOF piezocantilever: PI compensation, ZV shaping, decoupled H∞",
                  intro=intro,
-                 tables=(Table("Ours beside the paper's", ("quantity", "ours", "paper", "unit", "note"), rows),),
+                 tables=(quantity_table(quantities),),
                  figures=tuple(figs), sections=tuple(sections))
     return write_html(rep, out / "report.html")

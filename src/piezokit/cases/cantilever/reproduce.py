@@ -8,13 +8,13 @@ the bench's measurements. Prints every reported quantity beside the paper's, wri
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 from piezokit.cases.cantilever import closed_loop, procedure, synthesis
 from piezokit.cases.cantilever.plant import make_bench
 from piezokit.cases.cantilever.report import write_report
+from piezokit.cases.results import write_results
 
 READINGS = (
     ("Readings of the paper", (
@@ -58,14 +58,6 @@ READINGS = (
 )
 
 
-def _print_table(quantities) -> None:
-    w = max(len(q.name) for q in quantities)
-    print(f"{'quantity':<{w}}  {'ours':>10}  {'paper':>9}  unit")
-    for q in quantities:
-        paper = "—" if q.paper is None else f"{q.paper:.4g}"
-        print(f"{q.name:<{w}}  {q.ours:>10.4g}  {paper:>9}  {q.unit}")
-
-
 def run(*, seed: int = 1, creep_duration: float = 600.0, sweep_points: int = 28,
         harmonic_points: int = 10) -> tuple[dict, list]:
     """Run steps 1–6 on a fresh bench; return (step results by number, all quantities)."""
@@ -92,10 +84,5 @@ def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
              f"paper's values are shown for comparison only.")
     sections = [(h, t[0]) for h, t in READINGS]
     path = write_report(steps, quantities, out_dir, intro, sections)
-    result = {"case": "cantilever", "seed": "001", "wall_time_s": time.perf_counter() - t0,
-              "report": str(path), "quantities": [q.to_dict() for q in quantities]}
-    (out_dir / "results.json").write_text(json.dumps(result, indent=2, ensure_ascii=False), encoding="utf-8")
-    if not as_json:
-        _print_table(quantities)
-        print(f"\nreport: {path}   ({result['wall_time_s']:.1f} s)")
-    return result
+    return write_results(out_dir, case="cantilever", seed="001", started=t0, report=path, quantities=quantities,
+                         as_json=as_json)

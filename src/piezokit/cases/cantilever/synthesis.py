@@ -27,7 +27,7 @@ import warnings
 import control
 import numpy as np
 
-from piezokit.cases.cantilever.results import StepResult
+from piezokit.cases.results import StepResult
 from piezokit.design import (check_discrete_loop, discretize, hinf_synthesis, interconnect_plant,
                              reduce_design, step_metrics)
 from piezokit.design.hinf import RegularizationWarning

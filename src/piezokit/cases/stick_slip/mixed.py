@@ -35,7 +35,7 @@ import control
 import numpy as np
 
 from piezokit import sim
-from piezokit.cases.cantilever.results import StepResult
+from piezokit.cases.results import StepResult
 from piezokit.cases.stick_slip.stepping import attach_stepping
 
 SWITCH_LEVEL = 1.2   # µm (§5.3)
@@ -74,7 +74,7 @@ def run_mixed(bench, K_d, g_n, ku: float, kf: float, duration: float, *, mode: s
         w.probe(xr.output, "x_r", "um")
         w.probe(mm.output, "m", "um")
         if mode == "stepping":
-            c(v_step.output, w.voltage)
+            c(v_step.output, w.actuator)
             return
         e_scan = a(sim.Sum("+-", "scan_err", unit="um"))
         c(xr.output, e_scan.inputs[0])
@@ -102,7 +102,7 @@ def run_mixed(bench, K_d, g_n, ku: float, kf: float, duration: float, *, mode: s
         c(mm.output, sw1.inputs[0])
         c(v_step.output, sw1.inputs[1])
         c(ksat.output, sw1.inputs[2])
-        c(sw1.output, w.voltage)
+        c(sw1.output, w.actuator)
         w.probe(ksat.output, "v_K", "V")
 
     return bench.run_loop(attach, duration)

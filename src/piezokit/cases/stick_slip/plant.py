@@ -40,8 +40,9 @@ import numpy as np
 
 from piezokit import hysteresis as H
 from piezokit import sim
+from piezokit.cases.bench import LoopWiring, closed_loop_diagram, open_loop_diagram
 from piezokit.dynamics import LuGreParams
-from piezokit.errors import DiagramError, ParameterError
+from piezokit.errors import ParameterError
 
 #: Controller board sample rate (Hz).
 SAMPLE_RATE = 25_000.0
@@ -159,54 +160,12 @@ class Measurement:
     position: np.ndarray
 
 
-_ALLOWED = (sim.Source, sim.Step, sim.Sine, sim.Sum, sim.Gain, sim.Saturation, sim.Switch,
-            sim.Product, sim.Sawtooth, sim.DeadZone)
-
-
-class LoopWiring:
-    """What a controller may touch when it is closed around the bench (the processor board and
-    the sawtooth generator).
-
-    Attributes
-    ----------
-    voltage : InputPort
-        Piezo voltage (V; the bench clips to 0–100 V).
-    sensor : OutputPort
-        Encoder reading (µm), sampled and held at 25 kHz.
-
-    Blocks may be sources, sums, gains, saturations, dead zones, switches, products, sawtooth
-    generators and *discrete* LTI systems sampled at 25 kHz.
-    """
-
-    def __init__(self, d: sim.Diagram, piezo, encoder) -> None:
-        self._d = d
-        self.voltage = piezo.input
-        self.sensor = encoder.output
-
-    def add(self, block):
-        """Add a controller block (see the class note for what is allowed)."""
-        if isinstance(block, sim.LTI):
-            if abs(block.sample_period - 1.0 / SAMPLE_RATE) > 1e-12:
-                raise DiagramError(f"{block.name}: controller systems must be discrete at "
-                                   f"{SAMPLE_RATE:g} Hz, got dt = {block.sample_period:g}")
-        elif not isinstance(block, _ALLOWED):
-            raise DiagramError(f"{block.name}: {type(block).__name__} blocks cannot run on the board")
-        if block.name.startswith("p_") or block.name in ("piezo", "encoder"):
-            raise DiagramError(f"{block.name}: name reserved by the bench")
-        return self._d.add(block)
-
-    def connect(self, src, dst) -> None:
-        """Wire two ports (controller ports, ``voltage`` or ``sensor``)."""
-        for port in (src, dst):
-            if port.block.name.startswith("p_"):
-                raise DiagramError("connect: plant internals are not accessible")
-        self._d.connect(src, dst)
-
-    def probe(self, port, name: str, unit: str = "") -> None:
-        """Log a controller signal."""
-        if port.block.name.startswith("p_"):
-            raise DiagramError("probe: plant internals are not accessible")
-        self._d.probe(port, name, unit)
+#: What the processor board and the sawtooth generator may run around the axis
+#: (:class:`~piezokit.cases.bench.LoopWiring`): sources, sums, gains, saturations, dead zones,
+#: switches, products, sawtooth generators and *discrete* LTI systems sampled at 25 kHz.
+_WIRING = {"sample_rate": SAMPLE_RATE,
+           "allowed": (sim.Source, sim.Step, sim.Sine, sim.Sum, sim.Gain, sim.Saturation, sim.Switch,
+                       sim.Product, sim.Sawtooth, sim.DeadZone)}
 
 
 class Bench:
@@ -273,7 +232,8 @@ class Bench:
         """Close a controller around the bench and run it for ``duration`` s.
 
         ``attach(wiring)`` adds the controller blocks with ``wiring.add`` and wires them to
-        ``wiring.sensor`` / ``wiring.voltage``. The result holds the controller probes plus
+        ``wiring.sensor`` (encoder, µm, held at 25 kHz) / ``wiring.actuator`` (piezo voltage, V; the bench
+        clips to 0–100 V); see :class:`LoopWiring`. The result holds the controller probes plus
         ``x`` (encoder, µm) and ``v`` (applied piezo voltage, V), logged every ``log_every``
         plant steps (default: at 25 kHz).
         """
@@ -289,13 +249,8 @@ def make_bench() -> Bench:
 
     def open_loop(v):
         if "ol" not in compiled:
-            d = sim.Diagram(dt)
-            vin = d.add(sim.Source(np.zeros(2), "v_in", unit="V"))
-            sat, enc = plant.add_to(d)
-            d.connect(vin.output, sat.input)
-            d.probe(sat.output, "v", "V")
-            d.probe(enc.output, "x", "um")
-            compiled["ol"] = d.build()
+            compiled["ol"] = open_loop_diagram(dt, plant.add_to, sim.Source(np.zeros(2), "v_in", unit="V"),
+                                               actuator_probe=("v", "V"), sensor_probe=("x", "um"))
         n = v.size
         res = compiled["ol"].simulate(n / SAMPLE_RATE - dt, inputs={"v_in": np.repeat(v, STEPS_PER_SAMPLE)},
                                       log_every=STEPS_PER_SAMPLE)
@@ -304,11 +259,8 @@ def make_bench() -> Bench:
         return Measurement(res.time[:n], res["v"].ravel()[:n], res["x"].ravel()[:n])
 
     def closed_loop(attach, duration, log_every):
-        d = sim.Diagram(dt)
-        sat, enc = plant.add_to(d)
-        attach(LoopWiring(d, sat, enc))
-        d.probe(enc.output, "x", "um")
-        d.probe(sat.output, "v", "V")
-        return d.build().simulate(duration, log_every=log_every)
+        m = closed_loop_diagram(dt, plant.add_to, attach, sensor_probe=("x", "um"), actuator_probe=("v", "V"),
+                                **_WIRING)
+        return m.simulate(duration, log_every=log_every)
 
     return Bench(open_loop, closed_loop)

@@ -22,7 +22,7 @@ import scipy.linalg as sla
 from scipy.signal import butter, find_peaks, lfilter
 
 from piezokit import sim
-from piezokit.cases.cantilever.results import StepResult
+from piezokit.cases.results import StepResult
 from piezokit.design import hinf_synthesis
 from piezokit.design.discretize import discretize_design
 from piezokit.design.plants import stick_slip_problem
@@ -264,7 +264,7 @@ def scanning_steps(bench, design: StepResult) -> StepResult:
     def attach(w):
         r = w.add(sim.Source((tt, rr), "x_r", unit="um"))
         k = attach_scanning(w, kd, r.output)
-        w.connect(k.output, w.voltage)
+        w.connect(k.output, w.actuator)
         w.probe(r.output, "x_r", "um")
 
     res = bench.run_loop(attach, 0.12)

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from piezokit.report.html import Figure, Report, Table, write_html
+from piezokit.cases.results import pyplot, quantity_table, save_figure
+from piezokit.report.html import Figure, Report, write_html
 
 READINGS = (
     ("Readings of the paper",
@@ -40,24 +41,8 @@ READINGS = (
 )
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> str:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    _plt().close(fig)
-    return path.name
-
-
 def fig_prbs(s, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
     d = s.data
     fs = 25_000.0
@@ -82,11 +67,11 @@ def fig_prbs(s, out: Path) -> str:
     for a in ax:
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=8)
-    return _save(fig, out / "fig03_prbs.png")
+    return save_figure(fig, out / "fig03_prbs.png")
 
 
 def fig_hysteresis(s, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
     d = s.data
     for amp in (100.0, 50.0):
@@ -107,11 +92,11 @@ def fig_hysteresis(s, out: Path) -> str:
         a.set_ylabel("x_s (µm)")
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    return _save(fig, out / "fig05_06_hysteresis.png")
+    return save_figure(fig, out / "fig05_06_hysteresis.png")
 
 
 def fig_scanning(s, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     res = s.data["result"]
     fig, ax = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
     ax[0].plot(res.time * 1e3, res["x_r"].ravel(), "k--", lw=0.8, label="x_r")
@@ -124,11 +109,11 @@ def fig_scanning(s, out: Path) -> str:
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=8)
-    return _save(fig, out / "fig12_scanning.png")
+    return save_figure(fig, out / "fig12_scanning.png")
 
 
 def fig_stepping(s, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(11, 6.5))
     for a, (step, res) in zip(ax.ravel(), s.data["runs"].items()):
         a.plot(res.time * 1e3, res["x_r"].ravel(), "k--", lw=0.8)
@@ -137,11 +122,11 @@ def fig_stepping(s, out: Path) -> str:
         a.set_xlabel("time (ms)")
         a.set_ylabel("x_s (µm)")
         a.grid(alpha=0.3)
-    return _save(fig, out / "fig20_stepping.png")
+    return save_figure(fig, out / "fig20_stepping.png")
 
 
 def fig_mixed(s, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     runs, mets = s.data["runs"], s.data["metrics"]
     fig, ax = plt.subplots(3, 1, figsize=(11, 9))
     r = runs["internal_model"]
@@ -170,7 +155,7 @@ def fig_mixed(s, out: Path) -> str:
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    return _save(fig, out / "fig25_26_mixed.png")
+    return save_figure(fig, out / "fig25_26_mixed.png")
 
 
 def write_report(steps: dict, quantities: list, out: Path, wall: float) -> Path:
@@ -183,10 +168,9 @@ def write_report(steps: dict, quantities: list, out: Path, wall: float) -> Path:
         Figure(fig_stepping(steps["stepping"], out), "Fig 20: f/u stepping control, X axis"),
         Figure(fig_mixed(steps["mixed"], out), "Fig 25–26: mixed control, switch transient, resolution"),
     ]
-    rows = tuple((q.name, q.ours, "—" if q.paper is None else q.paper, q.unit, q.note) for q in quantities)
     intro = (f"Seed 002 procedure run on the virtual stick-slip axis in {wall:.1f} s. Every identified model and "
              "controller below comes from bench measurements; the paper's values are shown for comparison only.")
     rep = Report(title="Seed 002 — stick-slip axis: mixed stepping/scanning control", intro=intro,
-                 tables=(Table("Ours beside the paper's", ("quantity", "ours", "paper", "unit", "note"), rows),),
+                 tables=(quantity_table(quantities),),
                  figures=tuple(figs), sections=READINGS)
     return write_html(rep, out / "report.html")

@@ -8,20 +8,12 @@ its figures and ``results.json`` into ``out_dir``.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
+from piezokit.cases.results import write_results
 from piezokit.cases.stick_slip import mixed, procedure, stepping
 from piezokit.cases.stick_slip.plant import make_bench
-
-
-def _print_table(quantities) -> None:
-    w = max(len(q.name) for q in quantities)
-    print(f"{'quantity':<{w}}  {'ours':>10}  {'paper':>9}  unit")
-    for q in quantities:
-        paper = "—" if q.paper is None else f"{q.paper:.4g}"
-        print(f"{q.name:<{w}}  {q.ours:>10.4g}  {paper:>9}  {q.unit}")
 
 
 def run(*, duration: float = 4.5) -> tuple[dict, list]:
@@ -47,10 +39,5 @@ def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
     steps, quantities = run()
     wall = time.perf_counter() - t0
     path = write_report(steps, quantities, out_dir, wall)
-    result = {"case": "stick-slip", "seed": "002", "wall_time_s": time.perf_counter() - t0,
-              "report": str(path), "quantities": [q.to_dict() for q in quantities]}
-    (out_dir / "results.json").write_text(json.dumps(result, indent=2, ensure_ascii=False), encoding="utf-8")
-    if not as_json:
-        _print_table(quantities)
-        print(f"\nreport: {path}   ({result['wall_time_s']:.1f} s)")
-    return result
+    return write_results(out_dir, case="stick-slip", seed="002", started=t0, report=path, quantities=quantities,
+                         as_json=as_json)

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from piezokit import sim
-from piezokit.cases.cantilever.results import StepResult
+from piezokit.cases.results import StepResult
 from piezokit.cases.stick_slip.procedure import _response_time
 
 #: Paper response times for X (§4.2.2), ms.
@@ -76,7 +76,7 @@ def step_run(bench, step_um: float, ku: float, kf: float, duration: float | None
     def attach(w):
         r = w.add(sim.Source((tt, rr), "x_r", unit="um"))
         amp, _ = attach_stepping(w, bench, r.output, ku, kf)
-        w.connect(amp.output, w.voltage)
+        w.connect(amp.output, w.actuator)
         w.probe(r.output, "x_r", "um")
 
     return bench.run_loop(attach, duration)

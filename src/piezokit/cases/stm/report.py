@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from piezokit.cases.results import pyplot
 from piezokit.cases.stm.metrics import BAND
 from piezokit.report.html import Figure, Report, Table
 
@@ -14,19 +15,10 @@ CASE_TEXT = {"I": "SISO H∞ + feedforward, WITHOUT cross-coupling",
              "III": "MIMO H∞ + feedforward, WITH cross-coupling"}
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def case_figure(run, path: Path, *, every: int = 5) -> Path:
     """Six panels as the paper's Figs 7–15: (a)–(b) x and its error, (c)–(d) y and its error,
     (e) reference and actual path, (f) tunneling current with the ±5 % band."""
-    plt = _plt()
+    plt = pyplot()
     res, win = run.result, run.window
     t = res.time[win][::every]
     t = t - t[0]
@@ -71,7 +63,7 @@ def case_figure(run, path: Path, *, every: int = 5) -> Path:
 
 def step_figure(curves: dict, path: Path) -> Path:
     """Current step responses: ``{label: (t_s, i_A)}``."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     for lab, (t, i) in curves.items():
         ax.plot(np.asarray(t) * 1e3, np.asarray(i) * 1e9, lw=1.2, label=lab)
