@@ -171,3 +171,23 @@ def test_bad_time_is_named():
         fit_creep([0.0, 1.0, 1.0, 2.0], [0, 1, 1, 1.0], [0, 1, 1, 1.0])
     with pytest.raises(DataError, match="inf"):
         fit_pi(np.r_[np.arange(20.0), np.inf], np.arange(21.0))
+
+
+def test_mpi_fit_on_closed_loops_only_keeps_dead_zone_weights_bounded():
+    """A record of closed loops (virgin curve skipped) leaves some dead-zone slopes free: the
+    smoothness penalty keeps them near their neighbours instead of running to ±1e3."""
+    from piezokit import hysteresis as H
+    from piezokit.ident.hysteresis import fit_mpi
+
+    t = np.linspace(0, 3, 2400)
+    v = 100 * 0.5 * (1 - np.cos(2 * np.pi * t))
+    true = H.MPIParams(thresholds=np.linspace(0, 90, 8),
+                       weights=np.array([0.5, 0.1, 0.08, 0.05, 0.03, 0.02, 0.01, 0.01]),
+                       dz_thresholds=np.array([-10.0, 0.0, 10.0, 30.0]),
+                       dz_weights=np.array([0.9, 1.0, 0.2, -0.3]))
+    y = H.simulate_mpi(true, v).output + 0.01 * np.random.default_rng(1).standard_normal(t.size)
+    free = fit_mpi(v, y, n=16, m=16, skip=800, smoothing=0.0)
+    fit = fit_mpi(v, y, n=16, m=16, skip=800)
+    assert free.info["max_dz_weight"] > 100          # what the penalty prevents
+    assert fit.info["max_dz_weight"] < 10
+    assert fit.rms <= 1.05 * free.rms                # at no cost in fit quality

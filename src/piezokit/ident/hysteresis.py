@@ -135,7 +135,8 @@ def _slopes_to_dz_weights(s: np.ndarray, W: np.ndarray) -> np.ndarray:
     return w
 
 
-def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_thresholds=None) -> FitResult:
+def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_thresholds=None,
+            smoothing: float = 1e-6) -> FitResult:
     """Fit a modified PI model y = S[H[u]] (seed 002 §3.1.2) under invertibility constraints.
 
     Seed 002 identifies n = 16 plays and m = 16 dead zones by quadratic programming. Here:
@@ -147,6 +148,14 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
        outward cumulative dead-zone slopes W_i >= 1e-9 (centre slope fixed to 1, which
        removes the scale ambiguity between H and S) and y_0. The bounds are exactly the
        invertibility conditions, so ``result.model.inverse()`` always exists.
+
+    A light smoothness penalty ties each dead-zone slope to its inner neighbour,
+    ``smoothing · N · Δs² · Σ (W_i − W_{i−1})²`` (Δs the mean threshold spacing, N the samples).
+    A segment of z the record visits has a data curvature of order N_i Δs², so the penalty
+    only decides slopes the data leave free (with the default 1e-6, segments visited by fewer
+    than ~1e-4 of the samples): without it, a record of closed loops only (no initial
+    loading) let two neighbouring slopes run to ±3000 in opposite directions, a model that
+    fits the loops and extrapolates wildly. ``info["max_dz_weight"]`` reports the result.
 
     Parameters
     ----------
@@ -160,6 +169,8 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
     dz_thresholds : array_like, optional
         Signed dead-zone thresholds in units of z = H[u], one equal to 0; by default spread
         over the range of z from step 1.
+    smoothing : float
+        Relative weight of the slope-smoothness penalty (>= 0; 0 turns it off).
 
     Returns
     -------
@@ -180,6 +191,21 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
     else:
         s = MPIParams(r, pi.model.weights, dz_thresholds, np.ones(m)).dz_thresholds
     nw = m - 1
+    smoothing = V.nonnegative("smoothing", smoothing)
+    i0 = int(np.flatnonzero(s == 0.0)[0])
+    npos = s.shape[0] - 1 - i0
+    # difference operator on [1, W_pos outward] and [1, W_neg outward]: rows W_i - W_{i-1}
+    Dm = np.zeros((nw, nw))
+    c = np.zeros(nw)
+    for side_start, side_len in ((0, npos), (npos, nw - npos)):
+        for k in range(side_len):
+            Dm[side_start + k, side_start + k] = 1.0
+            if k == 0:
+                c[side_start] = -1.0        # inner neighbour is the centre slope 1
+            else:
+                Dm[side_start + k, side_start + k - 1] = -1.0
+    spacing = float(np.mean(np.diff(s))) if s.shape[0] > 1 else 1.0
+    lam = np.sqrt(smoothing * P.shape[0]) * spacing
 
     def unpack(x):
         return x[:n], x[n:n + nw], x[-1]
@@ -187,13 +213,15 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
     def resid(x):
         w, W, off = unpack(x)
         b0, B, _ = _mpi_basis(P @ w, s)
-        return b0 + B @ W + off - yy
+        return np.concatenate([b0 + B @ W + off - yy, lam * (Dm @ W + c)])
 
     def jac(x):
         w, W, off = unpack(x)
         b0, B, idx = _mpi_basis(P @ w, s)
         slope = np.where(idx < 0, 1.0, W[np.maximum(idx, 0)] if nw else 1.0)
-        return np.hstack([slope[:, None] * P, B, np.ones((P.shape[0], 1))])
+        data = np.hstack([slope[:, None] * P, B, np.ones((P.shape[0], 1))])
+        pen = np.hstack([np.zeros((nw, n)), lam * Dm, np.zeros((nw, 1))])
+        return np.vstack([data, pen])
 
     x0 = np.concatenate([pi.model.weights, np.ones(nw), [pi.offset]])
     lb = np.concatenate([[_EPS_W], np.zeros(n - 1), np.full(nw, _EPS_W), [-np.inf]])
@@ -201,9 +229,10 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
     sol = least_squares(resid, x0, jac=jac, bounds=(lb, np.inf), method="trf", x_scale="jac")
     w, W, off = unpack(sol.x)
     model = MPIParams(r, w, s, _slopes_to_dz_weights(s, W))
-    yp = resid(sol.x) + yy
+    yp = resid(sol.x)[:yy.shape[0]] + yy
     return make_result("mpi", model, off, u[skip:], yy, yp, time.perf_counter() - t0,
-                       {"status": int(sol.status), "nfev": int(sol.nfev), "cost": float(sol.cost)})
+                       {"status": int(sol.status), "nfev": int(sol.nfev), "cost": float(sol.cost),
+                        "max_dz_weight": float(np.abs(model.dz_weights).max())})
 
 
 def _bouc_wen_sim(theta, v, out):
