@@ -15,6 +15,7 @@ simulation may add settling time before or after the scan.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +52,7 @@ class ScanPath:
         return int(self.t.shape[0])
 
 
-class _Trajectory:
+class _Trajectory(ABC):
     """Shared sampling logic; subclasses implement ``_pva(t, order)`` on clipped times."""
 
     duration: float
@@ -101,11 +102,13 @@ class _Trajectory:
         seg, direction = self._segments(tc)
         return ScanPath(t=t, x=x, y=y, segment=seg, direction=direction)
 
-    def _pva(self, t, order):  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _pva(self, t, order):
+        """Position (order 0), velocity (1) or acceleration (2) at the clipped times ``t``."""
 
-    def _segments(self, t):  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _segments(self, t):
+        """Segment index and direction of each sample at the clipped times ``t``."""
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Callable
 
@@ -54,7 +55,7 @@ class Packed:
     period: int = 1
 
 
-class Block:
+class Block(ABC):
     """Base class: a named block with typed input and output ports.
 
     Parameters
@@ -117,9 +118,9 @@ class Block:
 class LinearBlock(Block):
     """A block that is linear: merged with its linear neighbours at build time."""
 
+    @abstractmethod
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Continuous-time (A, B, C, D) of the block (static blocks: zero states)."""
-        raise NotImplementedError  # pragma: no cover - implemented by every subclass
 
 
 def _as_statespace(name: str, sys) -> control.StateSpace:
@@ -233,9 +234,9 @@ class SourceBlock(Block):
     def __init__(self, name: str, width: int, unit: str) -> None:
         super().__init__(name, (), (V.integer("width", width, minimum=1),), unit=unit)
 
+    @abstractmethod
     def samples(self, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Samples at the plant steps ``t``: array of shape (len(t), width)."""
-        raise NotImplementedError  # pragma: no cover - implemented by every subclass
 
 
 class Source(SourceBlock):
@@ -367,9 +368,9 @@ class WhiteNoise(SourceBlock):
 class NonlinearBlock(Block):
     """A block of one of the compiled nonlinear kinds."""
 
+    @abstractmethod
     def pack(self, dt: float) -> Packed:
         """Parameters for the kernel at plant step ``dt``."""
-        raise NotImplementedError  # pragma: no cover - implemented by every subclass
 
 
 class _Elementwise(NonlinearBlock):
