@@ -107,9 +107,9 @@ def _variants(base: dict, short: float | None = None) -> list[dict]:
         out.append(_variant("raster with smoothed x turn-arounds (5 % of the line period)",
                             dc.replace(sc, scan=dc.replace(sc.scan, turnaround=0.05)), short=short))
     for sc in (base[("raster", "I")], r3):
-        out.append(_variant("noise 10 mV/√Hz as printed, white to 500 kHz (first 30 ms)",
+        out.append(_variant("noise 10 mV/√Hz as printed, white to 500 kHz",
                             dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=10e-3, noise_bandwidth=0.0)),
-                            duration=0.03, short=short))
+                            short=short))
         out.append(_variant("noise 10 µV/√Hz, white to 500 kHz (not band-limited)",
                             dc.replace(sc, plant=dc.replace(sc.plant, noise_bandwidth=0.0)), short=short))
     out.append(_variant("eq 16 literally before the amplifier (u = (x_h + u_b)/G_h), first 0.2 s",
