@@ -259,7 +259,8 @@ class Raster(_Trajectory):
         u = t - b * tp
         in_step = (b >= 1) & (b <= self.lines - 1) & (np.abs(u) < sig / 2) if sig > 0 else np.zeros(t.shape, bool)
         if sig > 0:
-            arg = math.pi * (u / sig + 0.5)
+            # only samples inside a step (|u| < sig/2) use arg: clip so the others cannot overflow
+            arg = math.pi * (np.clip(u, -0.5 * sig, 0.5 * sig) / sig + 0.5)
         else:
             arg = np.zeros_like(t)
         if order == 0:
