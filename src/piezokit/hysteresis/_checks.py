@@ -53,3 +53,11 @@ def state_vector(name: str, state, size: int) -> np.ndarray:
     if s.shape[0] != size:
         raise ParameterError(f"{name}: expected {size} entries, got {s.shape[0]}")
     return s
+
+
+def kind_of(model) -> str:
+    """Registered kind name of ``model`` (read from :mod:`piezokit.hysteresis.registry`, which
+    imports the model modules, hence the import here)."""
+    from piezokit.hysteresis.registry import kind_of as registered_kind
+
+    return registered_kind(model)

@@ -20,6 +20,7 @@ import numpy as np
 
 from piezokit import _validate as V
 from piezokit.hysteresis import _bouc_wen_kernel as _k
+from piezokit.hysteresis import _checks as C
 
 
 @dataclass(frozen=True)
@@ -74,8 +75,8 @@ class BoucWenParams:
         return np.array([self.gamma, self.phi, self.psi, self.gain], dtype=np.float64)
 
     def to_dict(self) -> dict:
-        """JSON-ready description (``kind`` = ``"bouc_wen"``)."""
-        return {"kind": "bouc_wen", "gamma": self.gamma, "phi": self.phi, "psi": self.psi, "gain": self.gain}
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "gamma": self.gamma, "phi": self.phi, "psi": self.psi, "gain": self.gain}
 
 
 @dataclass(frozen=True)
@@ -162,8 +163,9 @@ class BoucWenCompensator:
         return self.params.pack(), np.zeros(0, dtype=np.int64), np.array([0.0, u0 / self.params.gain])
 
     def to_dict(self) -> dict:
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
         d = self.params.to_dict()
-        d.update(kind="bouc_wen_compensator")
+        d.update(kind=C.kind_of(self))
         return d
 
 

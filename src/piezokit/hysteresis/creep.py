@@ -64,7 +64,8 @@ class LogCreepParams:
         return self.y0 * (1.0 + self.gamma * np.log10(t / self.t0))
 
     def to_dict(self) -> dict:
-        return {"kind": "log_creep", "y0": self.y0, "gamma": self.gamma, "t0": self.t0}
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "y0": self.y0, "gamma": self.gamma, "t0": self.t0}
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,7 +117,8 @@ class CreepParams:
         return fp, ip, np.full(self.n + 1, u0)
 
     def to_dict(self) -> dict:
-        return {"kind": "creep", "gain": self.gain, "time_constants": self.time_constants.tolist(),
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "gain": self.gain, "time_constants": self.time_constants.tolist(),
                 "weights": self.weights.tolist()}
 
 

@@ -146,8 +146,8 @@ class MPIParams:
         return fp, ip, self.play_part.state_at(u0)
 
     def to_dict(self) -> dict:
-        """JSON-ready description (``kind`` = ``"mpi"``)."""
-        return {"kind": "mpi", "thresholds": self.thresholds.tolist(), "weights": self.weights.tolist(),
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "thresholds": self.thresholds.tolist(), "weights": self.weights.tolist(),
                 "dz_thresholds": self.dz_thresholds.tolist(), "dz_weights": self.dz_weights.tolist()}
 
 
@@ -197,9 +197,8 @@ class MPIInverseParams:
         return fp, ip, PIParams(self.thresholds, self.weights).state_at(z0)
 
     def to_dict(self) -> dict:
-        d = MPIParams.to_dict(self)
-        d["kind"] = "mpi_inverse"
-        return d
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return MPIParams.to_dict(self)
 
 
 def simulate(params: MPIParams | MPIInverseParams, u, state0=None) -> OperatorResponse:

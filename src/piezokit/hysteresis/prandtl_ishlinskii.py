@@ -163,8 +163,8 @@ class PIParams:
         return fp, ip, self.state_at(u0)
 
     def to_dict(self) -> dict:
-        """JSON-ready description (``kind`` = ``"pi"``)."""
-        return {"kind": "pi", "thresholds": self.thresholds.tolist(), "weights": self.weights.tolist()}
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "thresholds": self.thresholds.tolist(), "weights": self.weights.tolist()}
 
 
 def simulate(params: PIParams, u, state0=None) -> OperatorResponse:

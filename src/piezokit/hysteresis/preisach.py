@@ -99,7 +99,8 @@ class PreisachParams:
         return fp, ip, self.state_at(u0)
 
     def to_dict(self) -> dict:
-        return {"kind": "preisach", "alpha": self.alpha.tolist(), "beta": self.beta.tolist(),
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "alpha": self.alpha.tolist(), "beta": self.beta.tolist(),
                 "weights": self.weights.tolist(), "offset": self.offset}
 
 

@@ -99,7 +99,8 @@ class RDPIParams:
         return fp, ip, np.concatenate([z, [u0]])
 
     def to_dict(self) -> dict:
-        return {"kind": "rdpi", "thresholds": self.thresholds.tolist(), "slopes": self.slopes.tolist(),
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
+        return {"kind": C.kind_of(self), "thresholds": self.thresholds.tolist(), "slopes": self.slopes.tolist(),
                 "offsets": self.offsets.tolist()}
 
 
@@ -176,8 +177,9 @@ class RDPIInverseParams:
         return fp, ip, np.concatenate([z, [y0]])
 
     def to_dict(self) -> dict:
+        """JSON-ready description; ``kind`` from :mod:`piezokit.hysteresis.registry`."""
         d = RDPIParams.to_dict(self)
-        d.update(kind="rdpi_inverse", saturation=self.saturation.tolist(), polynomial=self.polynomial.tolist())
+        d.update(saturation=self.saturation.tolist(), polynomial=self.polynomial.tolist())
         return d
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from piezokit import _validate as V
 from piezokit.errors import DiagramError, ParameterError
+from piezokit.hysteresis.registry import engine_codes
 from piezokit.sim import kinds
 from piezokit.sim.ports import InputPort, OutputPort
 
@@ -567,11 +568,9 @@ class StickSlip(NonlinearBlock):
                       np.zeros(4), True)
 
 
-#: Operator models the kernel knows: dataclass name -> sub-kind code (see _kernel.run).
-OPERATOR_CODES = {
-    "PIParams": 1, "MPIParams": 2, "MPIInverseParams": 3, "RDPIParams": 4,
-    "RDPIInverseParams": 5, "PreisachParams": 6, "CreepParams": 7, "BoucWenCompensator": 8,
-}
+#: Operator models the kernel knows: dataclass name -> sub-kind code (see _kernel.run),
+#: derived from the one registry of model kinds.
+OPERATOR_CODES = engine_codes()
 
 
 class Hysteresis(NonlinearBlock):
