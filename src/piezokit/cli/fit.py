@@ -1,45 +1,76 @@
-"""``piezokit fit`` and ``piezokit compensate``: hysteresis identification from measured data."""
+"""``piezokit fit`` and ``piezokit compensate``: hysteresis identification from measured data.
+
+The model kinds, their fits, default sizes and compensators come from
+:data:`piezokit.hysteresis.registry.OPERATORS`. ``fit`` writes files only into ``--out``:
+without it, it prints the metrics and writes nothing.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 
+from piezokit.cli import _record as R
 from piezokit.cli._common import fail, one_line_errors, print_json
+from piezokit.hysteresis.registry import OPERATORS, fittable
 
-MODELS = ("pi", "mpi", "bouc_wen", "preisach", "creep", "rdpi_inverse")
-
-
-def _load(data: Path, time_col, input_col, output_col, time_unit, input_unit, output_unit):
-    from piezokit.io.data import load_data
-
-    return load_data(data, time_col=time_col or None, input_col=input_col, output_col=output_col,
-                     time_unit=time_unit, input_unit=input_unit, output_unit=output_unit)
+#: Points drawn per curve in the fit figure (longer records are decimated for drawing only).
+PLOT_POINTS = 20_000
 
 
-def _figure(result, path: Path) -> None:
-    import matplotlib
+def _figure(result, path: Path, direction: str, input_unit: str, output_unit: str, dt) -> None:
+    """Measured and model loop, and the error over time, in the units of the command line."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    x = result.input
-    a.plot(x, result.measured, ".", ms=1.5, label="measured")
-    a.plot(x, result.predicted, "-", lw=0.8, label="model")
-    a.set_xlabel("input")
-    a.set_ylabel("output")
-    a.set_title(f"{result.kind}: RMS {result.rms_pct:.3g} %, max {result.max_pct:.3g} %")
+    (ul, uf), (yl, yf) = R.display_unit(input_unit, "input"), R.display_unit(output_unit, "output")
+    # the fit's "input" is what the model reads: the record's output for an inverse model
+    (xl, xf, xn), (ml, mf, mn) = (((ul, uf, "input"), (yl, yf, "output")) if direction == "forward"
+                                  else ((yl, yf, "output"), (ul, uf, "input")))
+    step = max(1, result.measured.shape[0] // PLOT_POINTS)
+    x = result.input[::step] / xf
+    meas, pred = result.measured[::step] / mf, result.predicted[::step] / mf
+    fig = Figure(figsize=(10, 4), dpi=120)
+    FigureCanvasAgg(fig)
+    a, b = fig.subplots(1, 2)
+    a.plot(x, meas, ".", ms=1.5, label="measured")
+    a.plot(x, pred, "-", lw=0.8, label="model")
+    a.set_xlabel(f"{xn} ({xl})" if xl else xn)
+    a.set_ylabel(f"{mn} ({ml})" if ml else mn)
+    a.set_title(f"{result.kind}: RMS {result.rms_pct:.3g} %, max {result.max_pct:.3g} % of range")
     a.legend()
-    b.plot(result.predicted - result.measured, lw=0.6)
-    b.set_xlabel("sample")
-    b.set_ylabel("model - measured")
-    b.set_title("error")
+    idx = np.arange(0, result.measured.shape[0], step)
+    if dt is not None:
+        b.plot(idx * dt, pred - meas, lw=0.6, label="model minus measured")
+        b.set_xlabel("time from the first fitted sample (s)")
+    else:
+        b.plot(idx, pred - meas, lw=0.6, label="model minus measured")
+        b.set_xlabel("sample")
+    b.set_ylabel(f"error ({ml})" if ml else "error")
+    b.set_title("model error")
+    b.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    fig.savefig(path)
+
+
+def _out_dir(out: Optional[Path]) -> Optional[Path]:
+    """Create ``--out`` before the work starts; one-line error if it cannot be a folder."""
+    if out is None:
+        return None
+    if out.exists() and not out.is_dir():
+        fail(f"--out: {out} is a file, expected a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        fail(f"--out: cannot create the folder {out} ({exc.strerror or exc})")
+    return out
+
+
+def _notes(prep) -> list[str]:
+    return prep.start.describe() + [prep.describe_warmup()]
 
 
 def register(app: typer.Typer) -> None:
@@ -48,7 +79,7 @@ def register(app: typer.Typer) -> None:
     @app.command("fit")
     @one_line_errors
     def fit(
-        model: str = typer.Argument(..., help=f"Model to fit: {', '.join(MODELS)}."),
+        model: str = typer.Argument(..., help=f"Model to fit: {', '.join(fittable())}."),
         data: Path = typer.Option(..., "--data", help="CSV, HDF5 or TDMS record."),
         time_col: str = typer.Option("time", "--time-col", help="Time column ('' if none)."),
         input_col: str = typer.Option("input", "--input-col", help="Input column."),
@@ -57,50 +88,59 @@ def register(app: typer.Typer) -> None:
         input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
         output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),
         n: int = typer.Option(0, "--n", help="Operators (plays, Preisach levels, creep lags); 0 = model default."),
-        skip: int = typer.Option(0, help="Leading samples simulated but left out of the cost."),
+        window: Optional[str] = typer.Option(None, "--window", help="Fit only T0:T1 (seconds)."),
+        warmup: str = typer.Option("auto", "--warmup",
+                                   help="Warm-up left out of the cost: 'auto' (first input cycle) or seconds."),
+        skip: Optional[int] = typer.Option(None, "--skip", help="Warm-up in samples instead of --warmup."),
         as_json: bool = typer.Option(False, "--json", help="Print the metrics as JSON."),
-        out: Path = typer.Option(Path("."), "--out", help="Directory for the model JSON and the figure."),
+        out: Optional[Path] = typer.Option(None, "--out",
+                                           help="Folder for the model JSON and the figure (none: no files)."),
     ) -> None:
-        """Fit MODEL to a measured record; print metrics, save the model JSON and a figure."""
-        if model not in MODELS:
-            fail(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
-        d = _load(data, time_col, input_col, output_col, time_unit, input_unit, output_unit)
-        from piezokit.hysteresis.serialize import save_model
-        from piezokit.ident import hysteresis as H
-
-        kw = {"skip": skip}
-        if model == "pi":
-            res = H.fit_pi(d.input, d.output, n=n or 15, **kw)
-        elif model == "mpi":
-            res = H.fit_mpi(d.input, d.output, n=n or 16, m=n or 16, **kw)
-        elif model == "bouc_wen":
-            res = H.fit_bouc_wen(d.input, d.output, **kw)
-        elif model == "preisach":
-            from piezokit.ident.preisach import fit_preisach
-
-            res = fit_preisach(d.input, d.output, levels=n or 10, **kw)
-        elif model == "creep":
-            if d.time is None:
-                fail("creep: the record needs a time column (--time-col)")
-            res = H.fit_creep(d.time, d.input, d.output, n_tau=n or 6)
-        else:
-            from piezokit.ident.hyst_rdpi import fit_rdpi_inverse
-
-            dt = d.dt
-            res = fit_rdpi_inverse(d.input, d.output, dt, d.input, d.output, dt, n=n or 10, **kw)
-        out.mkdir(parents=True, exist_ok=True)
-        mpath = save_model(out / f"{model}.json", res.model, res.offset)
-        fpath = out / f"{model}_fit.png"
-        _figure(res, fpath)
+        """Fit MODEL to a measured record; print metrics; with --out, save the model JSON and a figure."""
+        kinds = fittable()
+        if model not in kinds:
+            fail(f"unknown model {model!r}; expected one of {', '.join(kinds)}")
+        if n < 0:
+            fail(f"--n: expected 0 (model default) or a positive count, got {n}")
+        entry = OPERATORS[model]
+        out = _out_dir(out)
+        d = R.load_record(data, time_col, input_col, output_col, time_unit, input_unit, output_unit)
+        stages = R.Stages(f"fit {model}", d.input.shape[0])
+        stages(f"loaded {d.input.shape[0]:,} samples from {data}")
+        prep = R.prepare(d, window, warmup, skip, entry.uses_warmup)
+        rec = prep.record
+        if entry.needs_time and rec.time is None:
+            fail(f"{model}: the record needs a time column (--time-col)")
+        del d
+        stages(f"fitting {entry.default_sizes(n) or 'the parameters'} "
+               f"on {rec.input.shape[0] - prep.warmup:,} samples after a {prep.warmup}-sample warm-up")
+        res = entry.fit(rec, entry.default_sizes(n), prep.warmup)
+        stages(f"fitted: RMS {res.rms_pct:.4g} %")
         summary = res.to_dict()
-        summary["model_file"] = str(mpath)
-        summary["figure"] = str(fpath)
+        summary.update(window_s=list(prep.window) if prep.window else None, warmup=prep.warmup_dict(),
+                       record_start=prep.start.to_dict(), input_unit=input_unit, output_unit=output_unit,
+                       model_file=None, figure=None)
+        if out is not None:
+            from piezokit.hysteresis.serialize import save_model
+
+            mpath = save_model(out / f"{model}.json", res.model, res.offset)
+            fpath = out / f"{model}_fit.png"
+            stages(f"drawing {fpath}")
+            _figure(res, fpath, entry.direction, input_unit, output_unit,
+                    rec.dt if rec.time is not None else None)
+            summary.update(model_file=str(mpath), figure=str(fpath))
+        stages("done")
         if as_json:
             print_json(summary)
+            return
+        typer.echo(f"{model}: RMS {res.rms_pct:.4g} %  max {res.max_pct:.4g} %  of output p-p; "
+                   f"measured hysteresis {R.fmt_pct(res.hysteresis_pct)} %  ({res.elapsed:.2f} s)")
+        for line in _notes(prep):
+            typer.echo(line)
+        if out is None:
+            typer.echo("no files written (give --out DIR to save the model JSON and the figure)")
         else:
-            typer.echo(f"{model}: RMS {res.rms_pct:.4g} %  max {res.max_pct:.4g} %  of output p-p; "
-                       f"measured hysteresis {res.hysteresis_pct:.4g} %  ({res.elapsed:.2f} s)")
-            typer.echo(f"model: {mpath}  figure: {fpath}")
+            typer.echo(f"model: {summary['model_file']}  figure: {summary['figure']}")
 
     @app.command("compensate")
     @one_line_errors
@@ -108,11 +148,15 @@ def register(app: typer.Typer) -> None:
         model_json: Path = typer.Argument(..., help="Model JSON written by 'piezokit fit'."),
         data: Path = typer.Option(..., "--data", help="Measured record of the plant."),
         time_col: str = typer.Option("time", "--time-col", help="Time column ('' if none)."),
-        input_col: str = typer.Option("input", "--input-col"),
-        output_col: str = typer.Option("output", "--output-col"),
-        time_unit: str = typer.Option("s"),
-        input_unit: str = typer.Option("V"),
-        output_unit: str = typer.Option("um"),
+        input_col: str = typer.Option("input", "--input-col", help="Input column."),
+        output_col: str = typer.Option("output", "--output-col", help="Output column."),
+        time_unit: str = typer.Option("s", help="Unit of the time column."),
+        input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
+        output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),
+        window: Optional[str] = typer.Option(None, "--window", help="Use only T0:T1 (seconds)."),
+        warmup: str = typer.Option("auto", "--warmup",
+                                   help="Warm-up left out of the ratios: 'auto' (first input cycle) or seconds."),
+        skip: Optional[int] = typer.Option(None, "--skip", help="Warm-up in samples instead of --warmup."),
         as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     ) -> None:
         """Residual hysteresis ratio of the plant with the model's inverse/compensator in series.
@@ -121,39 +165,33 @@ def register(app: typer.Typer) -> None:
         reference that makes the compensator output the recorded input u is r = model(u), so
         the compensated relation is r -> y and its h/H is the residual. For the seed 004
         direct-inverse model the compensator maps y to û and the residual is h/H of û -> u.
+        The model runs over the whole (windowed) record; the warm-up is left out of both ratios.
         """
         from piezokit.hysteresis import metrics
+        from piezokit.hysteresis.registry import entry_of
         from piezokit.hysteresis.serialize import load_model
 
         mdl, offset = load_model(model_json)
-        d = _load(data, time_col, input_col, output_col, time_unit, input_unit, output_unit)
-        kind = mdl.to_dict()["kind"]
-        before = 100.0 * metrics.hysteresis_ratio(d.input, d.output)
-        if kind == "rdpi_inverse":
-            from piezokit.hysteresis.rate_dependent_pi import simulate
-
-            uhat = simulate(mdl, d.output, d.dt).output
-            after = 100.0 * metrics.hysteresis_ratio(uhat, d.input)
-        else:
-            ref = _model_output(kind, mdl, d) + offset
-            after = 100.0 * metrics.hysteresis_ratio(ref, d.output)
-        result = {"model": kind, "hysteresis_pct": before, "residual_hysteresis_pct": after,
-                  "n_samples": int(d.input.shape[0])}
+        entry = entry_of(mdl)
+        if entry.compensated is None:
+            with_comp = [k for k, e in OPERATORS.items() if e.compensated is not None]
+            fail(f"compensate: model kind {entry.kind!r} has no inverse or compensator "
+                 f"(kinds with one: {', '.join(with_comp)})")
+        d = R.load_record(data, time_col, input_col, output_col, time_unit, input_unit, output_unit)
+        prep = R.prepare(d, window, warmup, skip, entry.uses_warmup)
+        rec, k = prep.record, prep.warmup
+        if entry.needs_time and rec.time is None:
+            fail(f"{entry.kind}: the record needs a time column (--time-col)")
+        dt = rec.dt if rec.time is not None else 1.0
+        x, z = entry.compensated(mdl, offset, rec.input, rec.output, dt)
+        before = 100.0 * metrics.hysteresis_ratio(rec.input[k:], rec.output[k:])
+        after = 100.0 * metrics.hysteresis_ratio(x[k:], z[k:])
+        result = {"model": entry.kind, "hysteresis_pct": before, "residual_hysteresis_pct": after,
+                  "n_samples": int(rec.input.shape[0] - k), "window_s": list(prep.window) if prep.window else None,
+                  "warmup": prep.warmup_dict(), "record_start": prep.start.to_dict()}
         if as_json:
             print_json(result)
-        else:
-            typer.echo(f"{kind}: hysteresis {before:.4g} % without compensation, {after:.4g} % with it in series")
-
-
-def _model_output(kind, mdl, d):
-    from piezokit import hysteresis as H
-
-    if kind == "pi":
-        return H.simulate_pi(mdl, d.input).output
-    if kind in ("mpi",):
-        return H.simulate_mpi(mdl, d.input).output
-    if kind == "bouc_wen":
-        return H.simulate_bouc_wen(mdl, d.input).output
-    if kind == "bouc_wen_compensator":
-        return H.simulate_bouc_wen(mdl.params, d.input).output
-    fail(f"compensate: model kind {kind!r} has no inverse or compensator")
+            return
+        typer.echo(f"{entry.kind}: hysteresis {before:.4g} % without compensation, {after:.4g} % with it in series")
+        for line in _notes(prep):
+            typer.echo(line)

@@ -23,6 +23,7 @@ app = typer.Typer(
 COMMAND_MODULES = (
     "piezokit.cli.run",
     "piezokit.cli.fit",
+    "piezokit.cli.validate",
     "piezokit.cli.design",
     "piezokit.cli.reproduce",
 )

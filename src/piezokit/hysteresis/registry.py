@@ -64,7 +64,10 @@ class OperatorKind:
         h/H is the residual hysteresis with the model's inverse or compensator in series;
         None when the kind has neither.
     uses_warmup : bool
-        Whether the fit benefits from a warm-up (operators with memory driven by cycles).
+        Whether fits and predictions start with a warm-up (operators whose memory is set by
+        input cycles; not the creep lags, which start at rest).
+    needs_time : bool
+        Whether the model needs the sample period (rate-dependent models, creep).
     """
 
     kind: str
@@ -76,6 +79,7 @@ class OperatorKind:
     fit: Optional[Callable[..., Any]] = None
     compensated: Optional[Callable[..., tuple]] = None
     uses_warmup: bool = True
+    needs_time: bool = False
 
     def __post_init__(self) -> None:
         if self.direction not in ("forward", "inverse", "time"):
@@ -198,18 +202,19 @@ _ENTRIES = (
     OperatorKind("mpi", MPIParams, 2, "forward", _predict_mpi, (("n", 16), ("m", 16)), _fit_mpi,
                  _series(_predict_mpi)),
     OperatorKind("mpi_inverse", MPIInverseParams, 3, "inverse", _predict_mpi),
-    OperatorKind("rdpi", RDPIParams, 4, "forward", _predict_rdpi),
+    OperatorKind("rdpi", RDPIParams, 4, "forward", _predict_rdpi, needs_time=True),
     OperatorKind("rdpi_inverse", RDPIInverseParams, 5, "inverse", _predict_rdpi, (("n", 10),),
-                 _fit_rdpi_inverse, _direct_inverse),
+                 _fit_rdpi_inverse, _direct_inverse, needs_time=True),
     OperatorKind("preisach", PreisachParams, 6, "forward", _predict_preisach, (("levels", 10),),
                  _fit_preisach),
     OperatorKind("creep", CreepParams, 7, "forward", _predict_creep, (("n_tau", 6),), _fit_creep,
-                 uses_warmup=False),
+                 uses_warmup=False, needs_time=True),
     OperatorKind("bouc_wen_compensator", BoucWenCompensator, 8, "inverse", _predict_bouc_wen_compensator,
                  compensated=_series_bouc_wen_compensator),
     OperatorKind("bouc_wen", BoucWenParams, None, "forward", _predict_bouc_wen, (), _fit_bouc_wen,
                  _series(_predict_bouc_wen)),
-    OperatorKind("log_creep", LogCreepParams, None, "time", _predict_log_creep, uses_warmup=False),
+    OperatorKind("log_creep", LogCreepParams, None, "time", _predict_log_creep, uses_warmup=False,
+                 needs_time=True),
 )
 
 #: Registered model kinds, by ``kind`` name.

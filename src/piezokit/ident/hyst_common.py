@@ -56,11 +56,13 @@ class FitResult:
         return float(np.sqrt(np.mean(e * e)))
 
     def to_dict(self) -> dict:
-        """JSON-ready summary: ``model``, ``rms_pct``, ``max_pct``, ``hysteresis_pct``, ``params``."""
+        """JSON-ready summary: ``model``, ``rms_pct``, ``max_pct``, ``hysteresis_pct`` (None for a
+        record with no loop), ``params``."""
         params = self.model.to_dict()
         params["offset"] = self.offset
+        h = self.hysteresis_pct if np.isfinite(self.hysteresis_pct) else None   # no loop (creep): null
         return {"model": self.kind, "rms_pct": self.rms_pct, "max_pct": self.max_pct,
-                "hysteresis_pct": self.hysteresis_pct, "rms": self.rms, "elapsed_s": self.elapsed,
+                "hysteresis_pct": h, "rms": self.rms, "elapsed_s": self.elapsed,
                 "n_samples": int(self.measured.shape[0]), "params": params}
 
 

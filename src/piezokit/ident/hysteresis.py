@@ -26,6 +26,10 @@ from piezokit.hysteresis.modified_pi import MPIParams
 from piezokit.hysteresis.prandtl_ishlinskii import PIParams, play_outputs
 from piezokit.ident.hyst_common import FitResult, check_pair, check_skip, make_result
 
+#: Relative deviation of a sample period from the mean accepted as uniform sampling (timestamps
+#: of real acquisitions jitter by much less than this; the fit uses the mean period).
+UNIFORM_RTOL = 1e-3
+
 _EPS_W = 1e-9  # lower bound on the first play weight and the dead-zone slopes (invertibility)
 
 
@@ -312,7 +316,8 @@ def fit_creep(t, u, y, time_constants=None, n_tau: int = 6) -> FitResult:
     Parameters
     ----------
     t : array_like, shape (N,)
-        Time (s), strictly increasing and uniformly sampled.
+        Time (s), strictly increasing and uniformly sampled: every period within
+        ``UNIFORM_RTOL`` (1e-3) of the mean, which the fit uses (timestamp jitter is accepted).
     u, y : array_like, shape (N,)
         Input and output.
     time_constants : array_like, optional
@@ -332,8 +337,10 @@ def fit_creep(t, u, y, time_constants=None, n_tau: int = 6) -> FitResult:
     u, y = check_pair(u, y, k + 2)
     V.same_length(t=t, u=u)
     dt = float(np.mean(np.diff(t)))
-    if np.ptp(np.diff(t)) > 1e-6 * dt:
-        raise DataError("t: creep fitting needs uniformly sampled time")
+    jitter = float(np.max(np.abs(np.diff(t) - dt)))
+    if jitter > UNIFORM_RTOL * dt:
+        raise DataError(f"t: creep fitting needs uniformly sampled time; the sample period varies by "
+                        f"{jitter:.3g} s, more than {UNIFORM_RTOL:g} of its mean {dt:.3g} s (resample the record)")
     tau = (np.geomspace(3 * dt, t[-1] - t[0], n_tau) if time_constants is None
            else np.asarray(time_constants, dtype=np.float64))
     X = lag_outputs(tau, u, dt, state0=np.concatenate([np.full(tau.shape[0], u[0]), [u[0]]]))
