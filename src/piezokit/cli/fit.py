@@ -21,8 +21,24 @@ from piezokit.hysteresis.registry import OPERATORS, fittable
 PLOT_POINTS = 20_000
 
 
-def _figure(result, path: Path, direction: str, input_unit: str, output_unit: str, dt) -> None:
-    """Measured and model loop, and the error over time, in the units of the command line."""
+def fit_figure(result, direction: str, input_unit: str, output_unit: str, dt):
+    """Measured and model loop, and the error over time, in the units of the command line.
+
+    Parameters
+    ----------
+    result : FitResult
+        The fit (samples in canonical units).
+    direction : str
+        ``"forward"`` or ``"inverse"`` (the registry's direction of the model kind).
+    input_unit, output_unit : str
+        Units given on the command line; the axes show values in them.
+    dt : float or None
+        Sample period (s) for the error's time axis; None plots against the sample index.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -53,7 +69,7 @@ def _figure(result, path: Path, direction: str, input_unit: str, output_unit: st
     b.set_title("model error")
     b.legend()
     fig.tight_layout()
-    fig.savefig(path)
+    return fig
 
 
 def _out_dir(out: Optional[Path]) -> Optional[Path]:
@@ -126,8 +142,8 @@ def register(app: typer.Typer) -> None:
             mpath = save_model(out / f"{model}.json", res.model, res.offset)
             fpath = out / f"{model}_fit.png"
             stages(f"drawing {fpath}")
-            _figure(res, fpath, entry.direction, input_unit, output_unit,
-                    rec.dt if rec.time is not None else None)
+            fit_figure(res, entry.direction, input_unit, output_unit,
+                       rec.dt if rec.time is not None else None).savefig(fpath)
             summary.update(model_file=str(mpath), figure=str(fpath))
         stages("done")
         if as_json:

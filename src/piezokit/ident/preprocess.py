@@ -136,13 +136,16 @@ def warmup_samples(u, t=None, seconds: float | None = None) -> int:
     A fit simulates the operators from the first sample but leaves the warm-up out of the
     cost (the fits' ``skip``), because the memory the record started with is unknown.
 
-    By default the warm-up is the input's first full excursion: the de-meaned input (minus
-    its mid-range (max + min)/2) crosses zero with a hysteresis band of ±25 % of the range;
-    the first half-cycles between crossings each hold one extreme, and the warm-up ends after
-    the extreme of the second one. By then the input has swept from one extreme to the
-    other, which sets the memory of every play of threshold up to half that sweep (a record
-    starting at an extreme sweeps from there). A record with fewer than two crossings (a
-    step, a ramp, a creep record) has no full cycle: the warm-up is 0.
+    By default the warm-up is the input's first full excursion: it ends at the input's second
+    reversal. Reversals are found robustly against noise: the de-meaned input (minus its
+    mid-range (max + min)/2) crosses zero with a hysteresis band of ±25 % of the range, and
+    each half-cycle between crossings holds one extreme. The extreme of the first, partial
+    half-cycle counts as a reversal only if it differs from the first sample by more than 5 %
+    of the range (otherwise the record began at or just after it, going away from it). By
+    the second reversal the input has swept from one extreme to the other, which sets the
+    memory of every play of threshold up to half that sweep, whatever memory the record
+    started with. A record with too few crossings (a step, a ramp, a creep record) has no
+    full cycle: the warm-up is 0.
 
     Parameters
     ----------
@@ -173,12 +176,17 @@ def warmup_samples(u, t=None, seconds: float | None = None) -> int:
     if u.shape[0] < 3 or np.ptp(u) == 0.0:
         return 0
     c = _schmitt_crossings(u)
-    if c.size < 2:
+    bounds = np.r_[0, c]                       # half-cycles [bounds[j], bounds[j+1])
+    extremes = []
+    for j in range(c.size):
+        seg = u[bounds[j]:bounds[j + 1]]
+        upper = u[c[j]] < u[bounds[j]] if j == 0 else u[c[j]] < u[c[j - 1]]   # a maximum before a fall
+        extremes.append(int(bounds[j] + (np.argmax(seg) if upper else np.argmin(seg))))
+    if extremes and abs(u[extremes[0]] - u[0]) <= 0.05 * np.ptp(u):
+        extremes = extremes[1:]                # the record began at (or just after) that extreme
+    if len(extremes) < 2:
         return 0
-    second = u[c[0]:c[1]]
-    k = int(c[0] + (np.argmax(second) if u[c[0]] > u[c[1]] else np.argmin(second)))
-    # the half-cycle after the first crossing runs from c0 to c1; its extreme is a reversal
-    return k + 1
+    return extremes[1] + 1
 
 
 @dataclass(frozen=True)
