@@ -155,12 +155,15 @@ def prepare(d, window: Optional[str], warmup: str, skip: Optional[int], uses_war
 
 
 class Stages:
-    """Stage lines on stderr (``fit pi: solving ... 12.3 s``) for large records."""
+    """Stage lines on stderr (``fit pi: fitted ... [12.3 s]``) for large records.
 
-    def __init__(self, label: str, n_samples: int, enabled: Optional[bool] = None) -> None:
+    ``t0`` is the ``time.perf_counter()`` the elapsed times count from (the command's start).
+    """
+
+    def __init__(self, label: str, n_samples: int, t0: Optional[float] = None) -> None:
         self.label = label
-        self.enabled = n_samples >= PROGRESS_SAMPLES if enabled is None else enabled
-        self.t0 = time.perf_counter()
+        self.enabled = n_samples >= PROGRESS_SAMPLES
+        self.t0 = time.perf_counter() if t0 is None else t0
 
     def __call__(self, message: str) -> None:
         """Write ``label: message (elapsed)`` on stderr when enabled."""

@@ -7,6 +7,7 @@ without it, it prints the metrics and writes nothing.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Optional
 
@@ -120,8 +121,9 @@ def register(app: typer.Typer) -> None:
             fail(f"--n: expected 0 (model default) or a positive count, got {n}")
         entry = OPERATORS[model]
         out = _out_dir(out)
+        t_start = time.perf_counter()
         d = R.load_record(data, time_col, input_col, output_col, time_unit, input_unit, output_unit)
-        stages = R.Stages(f"fit {model}", d.input.shape[0])
+        stages = R.Stages(f"fit {model}", d.input.shape[0], t_start)
         stages(f"loaded {d.input.shape[0]:,} samples from {data}")
         prep = R.prepare(d, window, warmup, skip, entry.uses_warmup)
         rec = prep.record

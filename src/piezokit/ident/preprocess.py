@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import medfilt
 
 from piezokit import _validate as V
 from piezokit.errors import DataError
@@ -26,6 +25,8 @@ def median_filter(y, width: int = 5) -> np.ndarray:
         raise DataError(f"width: the median filter width must be odd, got {w}")
     if w == 1:
         return y.copy()
+    from scipy.signal import medfilt      # imported here: scipy.signal takes seconds to import
+
     out = medfilt(y, w)
     h = w // 2
     for i in range(min(h, y.shape[0])):
@@ -175,7 +176,7 @@ def warmup_samples(u, t=None, seconds: float | None = None) -> int:
         return k
     if u.shape[0] < 3 or np.ptp(u) == 0.0:
         return 0
-    c = _schmitt_crossings(u)
+    c = _schmitt_crossings(u)[:3]              # three half-cycles are enough
     bounds = np.r_[0, c]                       # half-cycles [bounds[j], bounds[j+1])
     extremes = []
     for j in range(c.size):
