@@ -109,3 +109,21 @@ def test_unknown_kind_is_named():
         model_from_dict({"kind": "nope"})
     with pytest.raises(ParameterError, match="not a registered model kind"):
         kind_of(object())
+
+
+def test_model_files_that_are_not_models_are_one_line_errors(tmp_path):
+    from piezokit.errors import ParameterError
+
+    cases = {"bin.json": bytes(range(256)) * 2, "list.json": b"[1, 2]",
+             "fields.json": b'{"kind": "pi", "thresholds": [0, 1], "weight": [1, 0.1]}',
+             "offset.json": b'{"kind": "pi", "thresholds": [0, 1], "weights": [1, 0.1], "offset": "x"}'}
+    for name, content in cases.items():
+        (tmp_path / name).write_bytes(content)
+        with pytest.raises(ParameterError) as exc:
+            load_model(tmp_path / name)
+        assert "\n" not in str(exc.value), name
+    with pytest.raises(ParameterError, match="is a folder"):
+        load_model(tmp_path)
+    (tmp_path / "bom.json").write_bytes(b"\xef\xbb\xbf" + json.dumps(_pi().to_dict()).encode())
+    model, off = load_model(tmp_path / "bom.json")           # a UTF-8 BOM is accepted
+    np.testing.assert_array_equal(model.weights, _pi().weights)

@@ -93,7 +93,7 @@ def load_model(path):
     if path.is_dir():
         raise ParameterError(f"{path}: is a folder, expected a model JSON file")
     try:
-        d = json.loads(path.read_text(encoding="utf-8"))
+        d = json.loads(path.read_text(encoding="utf-8-sig"))   # a UTF-8 BOM is accepted
     except json.JSONDecodeError as exc:
         raise ParameterError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
     except UnicodeDecodeError:
