@@ -58,6 +58,11 @@ def test_out_that_is_a_file_is_refused_before_the_fit(tmp_path):
     r = _run("fit", "pi", "--data", data, "--out", tmp_path / "f")
     assert r.exit_code == 2 and "--out" in r.output and "is a file" in r.output
     assert "Traceback" not in r.output and (tmp_path / "f").read_text() == "mine"
+    r = _run("fit", "pi", "--data", data, "--out", tmp_path / "f" / "sub")
+    assert r.exit_code == 2 and "inside the file" in r.output
+    # a bad record leaves no empty --out folder behind
+    r = _run("fit", "pi", "--data", tmp_path / "missing.csv", "--out", tmp_path / "new")
+    assert r.exit_code == 2 and not (tmp_path / "new").exists()
 
 
 def test_default_warmup_matches_skip_on_a_trimmed_record(tmp_path):
@@ -83,6 +88,8 @@ def test_window_selects_and_bad_windows_are_one_line(tmp_path):
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
     assert s["window_s"] == pytest.approx([1.0, 2.5]) and s["n_samples"] == 1501
+    r = _run("fit", "pi", "--data", data, "--window", "1.0:2.5")
+    assert "window: 1 to 2.5 s (1501 samples)" in r.stdout
     for bad, msg in (("abc", "expected T0:T1"), ("2:1", "must be before"), ("0:9", "outside the record"),
                      ("1:2:3", "expected T0:T1"), ("nan:1", "finite")):
         r = _run("fit", "pi", "--data", data, "--window", bad)

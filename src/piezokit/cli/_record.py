@@ -89,6 +89,13 @@ class Prepared:
         secs = float(t[self.warmup] - t[0]) if (t is not None and self.warmup) else (0.0 if t is not None else None)
         return {"samples": int(self.warmup), "duration_s": secs, "source": self.warmup_source}
 
+    def notes(self) -> list[str]:
+        """Text lines on the window, the record's start and the warm-up."""
+        win = []
+        if self.window is not None:
+            win = [f"window: {self.window[0]:.6g} to {self.window[1]:.6g} s ({self.record.input.shape[0]} samples)"]
+        return win + self.start.describe() + [self.describe_warmup()]
+
     def describe_warmup(self) -> str:
         """One sentence for the text output."""
         if self.warmup == 0:

@@ -7,6 +7,7 @@ without it, it prints the metrics and writes nothing.
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Optional
@@ -73,21 +74,31 @@ def fit_figure(result, direction: str, input_unit: str, output_unit: str, dt):
     return fig
 
 
-def _out_dir(out: Optional[Path]) -> Optional[Path]:
-    """Create ``--out`` before the work starts; one-line error if it cannot be a folder."""
+def _check_out(out: Optional[Path]) -> None:
+    """Refuse an ``--out`` that cannot become a folder, before the work starts (nothing created)."""
     if out is None:
-        return None
-    if out.exists() and not out.is_dir():
-        fail(f"--out: {out} is a file, expected a folder")
+        return
+    if out.exists():
+        if not out.is_dir():
+            fail(f"--out: {out} is a file, expected a folder")
+        if not os.access(out, os.W_OK):
+            fail(f"--out: the folder {out} is not writable")
+        return
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        fail(f"--out: {out} is inside the file {parent}, expected a folder")
+    if not os.access(parent, os.W_OK):
+        fail(f"--out: cannot create {out}, the folder {parent} is not writable")
+
+
+def _make_out(out: Path) -> Path:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         fail(f"--out: cannot create the folder {out} ({exc.strerror or exc})")
     return out
-
-
-def _notes(prep) -> list[str]:
-    return prep.start.describe() + [prep.describe_warmup()]
 
 
 def register(app: typer.Typer) -> None:
@@ -120,7 +131,7 @@ def register(app: typer.Typer) -> None:
         if n < 0:
             fail(f"--n: expected 0 (model default) or a positive count, got {n}")
         entry = OPERATORS[model]
-        out = _out_dir(out)
+        _check_out(out)
         t_start = time.perf_counter()
         d = R.load_record(data, time_col, input_col, output_col, time_unit, input_unit, output_unit)
         stages = R.Stages(f"fit {model}", d.input.shape[0], t_start)
@@ -141,7 +152,7 @@ def register(app: typer.Typer) -> None:
         if out is not None:
             from piezokit.hysteresis.serialize import save_model
 
-            mpath = save_model(out / f"{model}.json", res.model, res.offset)
+            mpath = save_model(_make_out(out) / f"{model}.json", res.model, res.offset)
             fpath = out / f"{model}_fit.png"
             stages(f"drawing {fpath}")
             fit_figure(res, entry.direction, input_unit, output_unit,
@@ -153,7 +164,7 @@ def register(app: typer.Typer) -> None:
             return
         typer.echo(f"{model}: RMS {res.rms_pct:.4g} %  max {res.max_pct:.4g} %  of output p-p; "
                    f"measured hysteresis {R.fmt_pct(res.hysteresis_pct)} %  ({res.elapsed:.2f} s)")
-        for line in _notes(prep):
+        for line in prep.notes():
             typer.echo(line)
         if out is None:
             typer.echo("no files written (give --out DIR to save the model JSON and the figure)")
@@ -211,5 +222,5 @@ def register(app: typer.Typer) -> None:
             print_json(result)
             return
         typer.echo(f"{entry.kind}: hysteresis {before:.4g} % without compensation, {after:.4g} % with it in series")
-        for line in _notes(prep):
+        for line in prep.notes():
             typer.echo(line)

@@ -67,5 +67,5 @@ def register(app: typer.Typer) -> None:
             return
         typer.echo(f"{entry.kind} on {data}: RMS {rms_pct:.4g} %  max {max_pct:.4g} %  of "
                    f"{result['predicts']} p-p ({result['n_samples']} samples)")
-        for line in prep.start.describe() + [prep.describe_warmup()]:
+        for line in prep.notes():
             typer.echo(line)
