@@ -186,6 +186,9 @@ def test_progress_lines_on_large_records(tmp_path, monkeypatch):
     assert r.exit_code == 0
     assert "fit pi: loaded 3,000 samples" in r.stderr and "fit pi: done" in r.stderr
     json.loads(r.stdout)                       # progress does not mix into the JSON
+    monkeypatch.setattr(R, "HEARTBEAT_S", 0.01)
+    r = _run("fit", "mpi", "--data", data, "--n", "4", "--json")   # a fit that takes more than 10 ms
+    assert r.exit_code == 0 and "fit mpi: fitting mpi ..." in r.stderr
     monkeypatch.setattr(R, "PROGRESS_SAMPLES", 10_000)
     r = _run("fit", "pi", "--data", data, "--json")
     assert r.stderr == ""

@@ -12,7 +12,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +26,9 @@ from piezokit.errors import ParameterError
 
 #: Records with at least this many samples report the stages of the work on stderr.
 PROGRESS_SAMPLES = 200_000
+
+#: Seconds between the "still fitting" lines of a long stage.
+HEARTBEAT_S = 5.0
 
 
 def parse_window(text: Optional[str]) -> tuple[Optional[float], Optional[float]] | None:
@@ -173,10 +178,37 @@ class Stages:
         self.t0 = time.perf_counter() if t0 is None else t0
 
     def __call__(self, message: str) -> None:
-        """Write ``label: message (elapsed)`` on stderr when enabled."""
+        """Write ``label: message [elapsed]`` on stderr when enabled."""
         if self.enabled:
             sys.stderr.write(f"{self.label}: {message} [{time.perf_counter() - self.t0:.1f} s]\n")
             sys.stderr.flush()
+
+    @contextlib.contextmanager
+    def heartbeat(self, message: str, every: Optional[float] = None):
+        """While the body runs, write ``label: message ... [elapsed]`` every ``every`` seconds
+        (default :data:`HEARTBEAT_S`).
+
+        The lines come from a daemon thread; a numba kernel that holds the GIL delays them
+        until it returns, so a line can come late but never claims progress that was not made
+        (it reports only that the work is still running, and for how long).
+        """
+        if not self.enabled:
+            yield
+            return
+        stop = threading.Event()
+        every = HEARTBEAT_S if every is None else every
+
+        def beat():
+            while not stop.wait(every):
+                self(f"{message} ...")
+
+        th = threading.Thread(target=beat, daemon=True)
+        th.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            th.join()
 
 
 def display_unit(unit: str, kind: str) -> tuple[str, float]:

@@ -143,7 +143,8 @@ def register(app: typer.Typer) -> None:
         del d
         stages(f"fitting {entry.default_sizes(n) or 'the parameters'} "
                f"on {rec.input.shape[0] - prep.warmup:,} samples after a {prep.warmup}-sample warm-up")
-        res = entry.fit(rec, entry.default_sizes(n), prep.warmup)
+        with stages.heartbeat(f"fitting {model}"):
+            res = entry.fit(rec, entry.default_sizes(n), prep.warmup)
         stages(f"fitted: RMS {res.rms_pct:.4g} %")
         summary = res.to_dict()
         summary.update(window_s=list(prep.window) if prep.window else None, warmup=prep.warmup_dict(),
