@@ -141,7 +141,8 @@ def register(app: typer.Typer) -> None:
         if entry.needs_time and rec.time is None:
             fail(f"{model}: the record needs a time column (--time-col)")
         del d
-        stages(f"fitting {entry.default_sizes(n) or 'the parameters'} "
+        sizes = ", ".join(f"{k} = {v}" for k, v in entry.default_sizes(n).items())
+        stages(f"fitting {model}{' (' + sizes + ')' if sizes else ''} "
                f"on {rec.input.shape[0] - prep.warmup:,} samples after a {prep.warmup}-sample warm-up")
         with stages.heartbeat(f"fitting {model}"):
             res = entry.fit(rec, entry.default_sizes(n), prep.warmup)

@@ -86,11 +86,35 @@ class OperatorKind:
             raise ParameterError(f"direction: expected 'forward', 'inverse' or 'time', got {self.direction!r}")
 
     def default_sizes(self, n: int = 0) -> dict:
-        """Size arguments of the fit: the defaults, or ``n`` for all of them when ``n > 0``."""
+        """Size arguments of the fit: the defaults, or ``n`` for all of them when ``n > 0``.
+
+        Parameters
+        ----------
+        n : int
+            Common size (``--n``); 0 keeps the defaults.
+
+        Returns
+        -------
+        dict
+            Keyword arguments of the fit (e.g. ``{"n": 15}``).
+        """
         return {name: (n if n > 0 else default) for name, default in self.sizes}
 
     def signals(self, u: np.ndarray, y: np.ndarray, t) -> tuple[np.ndarray, np.ndarray]:
-        """``(model input, target)`` of a record, by :attr:`direction`."""
+        """``(model input, target)`` of a record, by :attr:`direction`.
+
+        Parameters
+        ----------
+        u, y : ndarray
+            The record's input and output.
+        t : ndarray or None
+            Its time (s); needed for ``direction == "time"``.
+
+        Returns
+        -------
+        tuple of ndarray
+            What the model reads and what it predicts.
+        """
         if self.direction == "forward":
             return u, y
         if self.direction == "inverse":
@@ -224,7 +248,17 @@ _BY_CLASS = {e.params_class: e for e in _ENTRIES}
 
 
 def kind_of(model) -> str:
-    """Registered ``kind`` name of a model object (its exact class, not a subclass)."""
+    """Registered ``kind`` name of a model object (its exact class, not a subclass).
+
+    Parameters
+    ----------
+    model : object
+        A parameter dataclass of :mod:`piezokit.hysteresis`.
+
+    Returns
+    -------
+    str
+    """
     entry = _BY_CLASS.get(type(model))
     if entry is None:
         raise ParameterError(f"model: {type(model).__name__} is not a registered model kind")
@@ -232,12 +266,31 @@ def kind_of(model) -> str:
 
 
 def entry_of(model) -> OperatorKind:
-    """The :class:`OperatorKind` of a model object."""
+    """The :class:`OperatorKind` of a model object.
+
+    Parameters
+    ----------
+    model : object
+        A parameter dataclass of :mod:`piezokit.hysteresis`.
+
+    Returns
+    -------
+    OperatorKind
+    """
     return OPERATORS[kind_of(model)]
 
 
 def get(kind: str) -> OperatorKind:
-    """The entry named ``kind``; ParameterError listing the kinds when unknown."""
+    """The entry named ``kind``; ParameterError listing the kinds when unknown.
+
+    Parameters
+    ----------
+    kind : str
+
+    Returns
+    -------
+    OperatorKind
+    """
     if kind not in OPERATORS:
         raise ParameterError(f"model: unknown kind {kind!r} (expected one of {', '.join(OPERATORS)})")
     return OPERATORS[kind]
