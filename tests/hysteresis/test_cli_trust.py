@@ -215,3 +215,25 @@ def test_unknown_model_lists_the_registry():
     assert r.exit_code == 2 and "unknown model 'nope'" in r.output
     for kind in ("pi", "mpi", "bouc_wen", "preisach", "creep", "rdpi_inverse"):
         assert kind in r.output
+
+
+@pytest.mark.parametrize("kind", __import__("piezokit.hysteresis.registry", fromlist=["fittable"]).fittable())
+def test_fit_then_validate_on_the_same_record_gives_the_fit_metrics(kind, tmp_path):
+    # the saved model, reloaded by validate, predicts what the fit predicted (every fittable kind)
+    if kind == "creep":
+        t = np.arange(1500) * 1e-3
+        u = np.where(t >= 0.1, 10.0, 0.0)
+        y = 0.8 * u + 0.2 * u * (1 - np.exp(-np.maximum(t - 0.1, 0) / 0.05)) + 0.3 * np.sin(9 * t)
+        data = _write(tmp_path / "rec.csv", t, u, y)
+    else:
+        data = _pi_record(tmp_path / "rec.csv", n=1500)
+    size = {"pi": "6", "mpi": "4", "preisach": "5", "creep": "3", "rdpi_inverse": "3", "bouc_wen": "0"}[kind]
+    r = _run("fit", kind, "--data", data, "--n", size, "--json", "--out", tmp_path / "o")
+    assert r.exit_code == 0, r.output
+    f = json.loads(r.stdout)
+    r = _run("validate", f["model_file"], "--data", data, "--json")
+    assert r.exit_code == 0, r.output
+    v = json.loads(r.stdout)
+    assert v["warmup"] == f["warmup"] and v["n_samples"] == f["n_samples"]
+    assert v["rms_pct"] == pytest.approx(f["rms_pct"], rel=1e-9, abs=1e-12)
+    assert v["max_pct"] == pytest.approx(f["max_pct"], rel=1e-9, abs=1e-12)
