@@ -1,6 +1,6 @@
 """Peak memory and wall time of ``piezokit fit pi`` on a large synthetic record.
 
-    PYTHONPATH=src .venv/bin/python bench/fit_memory.py --rows 5000000 [--out] [--repeat 1]
+    .venv/bin/python bench/fit_memory.py --rows 5000000 [--out]
 
 Writes a record (PI model of 15 plays driven by a 10 Hz sine sampled at 100 kHz, noise
 seeded) as HDF5 into a temporary folder, runs the command in a child process and reports
