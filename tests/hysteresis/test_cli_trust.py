@@ -237,3 +237,10 @@ def test_fit_then_validate_on_the_same_record_gives_the_fit_metrics(kind, tmp_pa
     assert v["warmup"] == f["warmup"] and v["n_samples"] == f["n_samples"]
     assert v["rms_pct"] == pytest.approx(f["rms_pct"], rel=1e-9, abs=1e-12)
     assert v["max_pct"] == pytest.approx(f["max_pct"], rel=1e-9, abs=1e-12)
+
+
+def test_fit_help_names_the_registry_kinds():
+    from piezokit.cli.fit import FIT_KINDS_HELP
+    from piezokit.hysteresis.registry import fittable
+
+    assert sorted(FIT_KINDS_HELP.split(", ")) == sorted(fittable())

@@ -17,10 +17,14 @@ import typer
 
 from piezokit.cli import _record as R
 from piezokit.cli._common import fail, one_line_errors, print_json
-from piezokit.hysteresis.registry import OPERATORS, fittable
 
 #: Points drawn per curve in the fit figure (longer records are decimated for drawing only).
 PLOT_POINTS = 20_000
+
+#: Kinds named in ``fit --help``: the registry's kinds with a fit (a test keeps them equal;
+#: the registry itself is imported only when a command runs, since importing the models
+#: imports numba and ``piezokit --help`` must answer at once).
+FIT_KINDS_HELP = "pi, mpi, bouc_wen, preisach, creep, rdpi_inverse"
 
 
 def fit_figure(result, direction: str, input_unit: str, output_unit: str, dt):
@@ -107,7 +111,7 @@ def register(app: typer.Typer) -> None:
     @app.command("fit")
     @one_line_errors
     def fit(
-        model: str = typer.Argument(..., help=f"Model to fit: {', '.join(fittable())}."),
+        model: str = typer.Argument(..., help=f"Model to fit: {FIT_KINDS_HELP}."),
         data: Path = typer.Option(..., "--data", help="CSV, HDF5 or TDMS record."),
         time_col: str = typer.Option("time", "--time-col", help="Time column ('' if none)."),
         input_col: str = typer.Option("input", "--input-col", help="Input column."),
@@ -125,6 +129,8 @@ def register(app: typer.Typer) -> None:
                                            help="Folder for the model JSON and the figure (none: no files)."),
     ) -> None:
         """Fit MODEL to a measured record; print metrics; with --out, save the model JSON and a figure."""
+        from piezokit.hysteresis.registry import OPERATORS, fittable
+
         kinds = fittable()
         if model not in kinds:
             fail(f"unknown model {model!r}; expected one of {', '.join(kinds)}")
@@ -199,7 +205,7 @@ def register(app: typer.Typer) -> None:
         The model runs over the whole (windowed) record; the warm-up is left out of both ratios.
         """
         from piezokit.hysteresis import metrics
-        from piezokit.hysteresis.registry import entry_of
+        from piezokit.hysteresis.registry import OPERATORS, entry_of
         from piezokit.hysteresis.serialize import load_model
 
         mdl, offset = load_model(model_json)

@@ -15,23 +15,20 @@ Adding a model kind is one :class:`OperatorKind` line in :data:`OPERATORS` (plus
 engine operator, its kernel branch in ``sim/_kernel.py`` on the new code).
 
 Identification routines live in the layer below (:mod:`piezokit.ident`); the fit adapters
-here import them only when called, so importing the models never imports the fits.
+here import them only when called, so importing the models never imports the fits. The
+parameter classes are named by module path and imported on first use, so reading the
+registry (e.g. for ``piezokit --help``) does not import the numba kernels.
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
 import numpy as np
 
 from piezokit.errors import DataError, ParameterError
-from piezokit.hysteresis.bouc_wen import BoucWenCompensator, BoucWenParams
-from piezokit.hysteresis.creep import CreepParams, LogCreepParams
-from piezokit.hysteresis.modified_pi import MPIInverseParams, MPIParams
-from piezokit.hysteresis.prandtl_ishlinskii import PIParams
-from piezokit.hysteresis.preisach import PreisachParams
-from piezokit.hysteresis.rate_dependent_pi import RDPIInverseParams, RDPIParams
 
 
 @dataclass(frozen=True)
@@ -42,8 +39,8 @@ class OperatorKind:
     ----------
     kind : str
         Name used in model JSON files (``"kind"``) and on the command line.
-    params_class : type
-        The frozen parameter dataclass.
+    class_path : str
+        ``"module:ClassName"`` of the frozen parameter dataclass (:attr:`params_class`).
     engine_code : int or None
         Sub-kind code of the engine's operator block (None: not an engine operator; Bouc-Wen
         is a continuous block of its own and the log creep law has no memory).
@@ -71,7 +68,7 @@ class OperatorKind:
     """
 
     kind: str
-    params_class: type
+    class_path: str
     engine_code: Optional[int]
     direction: str
     predict: Callable[..., np.ndarray]
@@ -84,6 +81,17 @@ class OperatorKind:
     def __post_init__(self) -> None:
         if self.direction not in ("forward", "inverse", "time"):
             raise ParameterError(f"direction: expected 'forward', 'inverse' or 'time', got {self.direction!r}")
+
+    @property
+    def class_name(self) -> str:
+        """Name of the parameter dataclass (the key of ``sim.blocks.OPERATOR_CODES``)."""
+        return self.class_path.split(":")[1]
+
+    @property
+    def params_class(self) -> type:
+        """The frozen parameter dataclass (imported on first use)."""
+        module, name = self.class_path.split(":")
+        return getattr(importlib.import_module(module), name)
 
     def default_sizes(self, n: int = 0) -> dict:
         """Size arguments of the fit: the defaults, or ``n`` for all of them when ``n > 0``.
@@ -221,30 +229,34 @@ def _series_bouc_wen_compensator(m, offset, u, y, dt):
     return _predict_bouc_wen(m.params, u, dt) + offset, y
 
 
+_M = "piezokit.hysteresis."
+
 _ENTRIES = (
-    OperatorKind("pi", PIParams, 1, "forward", _predict_pi, (("n", 15),), _fit_pi, _series(_predict_pi)),
-    OperatorKind("mpi", MPIParams, 2, "forward", _predict_mpi, (("n", 16), ("m", 16)), _fit_mpi,
-                 _series(_predict_mpi)),
-    OperatorKind("mpi_inverse", MPIInverseParams, 3, "inverse", _predict_mpi),
-    OperatorKind("rdpi", RDPIParams, 4, "forward", _predict_rdpi, needs_time=True),
-    OperatorKind("rdpi_inverse", RDPIInverseParams, 5, "inverse", _predict_rdpi, (("n", 10),),
-                 _fit_rdpi_inverse, _direct_inverse, needs_time=True),
-    OperatorKind("preisach", PreisachParams, 6, "forward", _predict_preisach, (("levels", 10),),
-                 _fit_preisach),
-    OperatorKind("creep", CreepParams, 7, "forward", _predict_creep, (("n_tau", 6),), _fit_creep,
-                 uses_warmup=False, needs_time=True),
-    OperatorKind("bouc_wen_compensator", BoucWenCompensator, 8, "inverse", _predict_bouc_wen_compensator,
-                 compensated=_series_bouc_wen_compensator),
-    OperatorKind("bouc_wen", BoucWenParams, None, "forward", _predict_bouc_wen, (), _fit_bouc_wen,
-                 _series(_predict_bouc_wen)),
-    OperatorKind("log_creep", LogCreepParams, None, "time", _predict_log_creep, uses_warmup=False,
+    OperatorKind("pi", _M + "prandtl_ishlinskii:PIParams", 1, "forward", _predict_pi,
+                 (("n", 15),), _fit_pi, _series(_predict_pi)),
+    OperatorKind("mpi", _M + "modified_pi:MPIParams", 2, "forward", _predict_mpi,
+                 (("n", 16), ("m", 16)), _fit_mpi, _series(_predict_mpi)),
+    OperatorKind("mpi_inverse", _M + "modified_pi:MPIInverseParams", 3, "inverse", _predict_mpi),
+    OperatorKind("rdpi", _M + "rate_dependent_pi:RDPIParams", 4, "forward", _predict_rdpi,
                  needs_time=True),
+    OperatorKind("rdpi_inverse", _M + "rate_dependent_pi:RDPIInverseParams", 5, "inverse", _predict_rdpi,
+                 (("n", 10),), _fit_rdpi_inverse, _direct_inverse, needs_time=True),
+    OperatorKind("preisach", _M + "preisach:PreisachParams", 6, "forward", _predict_preisach,
+                 (("levels", 10),), _fit_preisach),
+    OperatorKind("creep", _M + "creep:CreepParams", 7, "forward", _predict_creep,
+                 (("n_tau", 6),), _fit_creep, uses_warmup=False, needs_time=True),
+    OperatorKind("bouc_wen_compensator", _M + "bouc_wen:BoucWenCompensator", 8, "inverse",
+                 _predict_bouc_wen_compensator, compensated=_series_bouc_wen_compensator),
+    OperatorKind("bouc_wen", _M + "bouc_wen:BoucWenParams", None, "forward", _predict_bouc_wen,
+                 (), _fit_bouc_wen, _series(_predict_bouc_wen)),
+    OperatorKind("log_creep", _M + "creep:LogCreepParams", None, "time", _predict_log_creep,
+                 uses_warmup=False, needs_time=True),
 )
 
 #: Registered model kinds, by ``kind`` name.
 OPERATORS: dict[str, OperatorKind] = {e.kind: e for e in _ENTRIES}
 
-_BY_CLASS = {e.params_class: e for e in _ENTRIES}
+_BY_CLASS = {e.class_path: e for e in _ENTRIES}
 
 
 def kind_of(model) -> str:
@@ -259,7 +271,8 @@ def kind_of(model) -> str:
     -------
     str
     """
-    entry = _BY_CLASS.get(type(model))
+    cls = type(model)
+    entry = _BY_CLASS.get(f"{cls.__module__}:{cls.__qualname__}")
     if entry is None:
         raise ParameterError(f"model: {type(model).__name__} is not a registered model kind")
     return entry.kind
@@ -303,4 +316,4 @@ def fittable() -> tuple[str, ...]:
 
 def engine_codes() -> dict[str, int]:
     """Engine operator codes keyed by dataclass name (``sim.blocks.OPERATOR_CODES``)."""
-    return {e.params_class.__name__: e.engine_code for e in _ENTRIES if e.engine_code is not None}
+    return {e.class_name: e.engine_code for e in _ENTRIES if e.engine_code is not None}
