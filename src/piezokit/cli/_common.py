@@ -4,32 +4,77 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
+import tomllib
 from typing import Any, Callable
 
 import numpy as np
 import typer
+from typer.exceptions import TyperException
 
 from piezokit.errors import PiezokitError
 
 
+#: Set this environment variable to ``1`` to see the traceback of an internal error.
+DEBUG_ENV = "PIEZOKIT_DEBUG"
+
+
 def fail(message: str, code: int = 2) -> None:
-    """Print ``error: message`` on stderr and exit with ``code`` (no traceback)."""
-    typer.echo(f"error: {message}", err=True)
+    """Print ``error: message`` on stderr (on one line) and exit with ``code`` (no traceback)."""
+    line = " ".join(str(message).split())
+    typer.echo(f"error: {line}", err=True)
     raise typer.Exit(code)
 
 
+def _os_message(exc: OSError) -> str:
+    name = exc.filename
+    what = exc.strerror or str(exc)
+    if isinstance(exc, FileNotFoundError):
+        return f"file not found: {name or exc}"
+    if isinstance(exc, IsADirectoryError):
+        return f"{name!s}: is a folder, expected a file" if name else f"a folder was given where a file is expected ({exc})"
+    if isinstance(exc, NotADirectoryError):
+        return f"{name!s}: a part of the path is a file, not a folder" if name else what
+    if isinstance(exc, PermissionError):
+        return f"{name!s}: permission denied" if name else f"permission denied ({exc})"
+    return f"{name!s}: {what}" if name else f"input/output error ({exc})"
+
+
 def one_line_errors(func: Callable) -> Callable:
-    """Turn piezokit errors (and missing files) raised by a command into one-line messages."""
+    """Turn every exception raised by a command into one ``error:`` line on stderr.
+
+    Bad input and environment failures exit with code 2: piezokit errors, missing or
+    unreadable files and folders (``OSError``, as raised by ``open``, h5py or nptdms),
+    text that is not UTF-8, and TOML/JSON syntax errors. Any other exception is an internal
+    error (a bug): it prints ``error: internal error (TypeName: msg); rerun with
+    PIEZOKIT_DEBUG=1 for the traceback`` and exits with code 1; with ``PIEZOKIT_DEBUG=1`` in
+    the environment it propagates with its traceback. ``typer.Exit``/``Abort`` and click's
+    usage errors pass through (they exit 2 themselves), as do ``KeyboardInterrupt`` and
+    ``SystemExit``.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
+        except (typer.Exit, typer.Abort, TyperException):
+            raise
         except PiezokitError as exc:
             fail(str(exc))
-        except FileNotFoundError as exc:
-            fail(f"file not found: {exc.filename or exc}")
+        except OSError as exc:
+            if os.environ.get(DEBUG_ENV) == "1":
+                raise
+            fail(_os_message(exc))
+        except UnicodeDecodeError as exc:
+            fail(f"not UTF-8 text (byte at offset {exc.start}); save the file as UTF-8")
+        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+            fail(f"not valid {'TOML' if isinstance(exc, tomllib.TOMLDecodeError) else 'JSON'} ({exc})")
+        except Exception as exc:  # an internal error: one line, unless debugging
+            if os.environ.get(DEBUG_ENV) == "1":
+                raise
+            fail(f"internal error ({type(exc).__name__}: {exc}); rerun with {DEBUG_ENV}=1 for the traceback",
+                 code=1)
 
     return wrapper
 

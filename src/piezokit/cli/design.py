@@ -236,15 +236,11 @@ def register(app: typer.Typer) -> None:
         report: Path = typer.Option(None, "--report", help="write a PNG of S, T, KS vs weights"),
     ) -> None:
         """H∞ controller from a design file: JSON with matrices, γ, order and sample rate."""
-        import tomllib
         import warnings
 
-        from piezokit.errors import ParameterError
+        from piezokit.io.files import read_toml
 
-        try:
-            cfg = tomllib.loads(Path(design_file).read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError(f"{design_file}: invalid TOML ({exc})") from None
+        cfg = read_toml(design_file, "design file")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             result, problem, design = run_design(cfg)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from piezokit.errors import ParameterError
@@ -21,7 +22,12 @@ def model_from_dict(d: dict):
         raise ParameterError("model: expected a JSON object with a 'kind' key")
     d = dict(d)
     kind = d.pop("kind")
-    offset = float(d.pop("offset", 0.0))
+    if not isinstance(kind, str):
+        raise ParameterError(f"model: kind: expected a string, got {type(kind).__name__} {kind!r:.40}")
+    offset = d.pop("offset", 0.0)
+    if isinstance(offset, bool) or not isinstance(offset, (int, float)) or not math.isfinite(offset):
+        raise ParameterError(f"model: offset: expected a finite number, got {offset!r:.40}")
+    offset = float(offset)
     classes = {"pi": PIParams, "mpi": MPIParams, "mpi_inverse": MPIInverseParams, "rdpi": RDPIParams,
                "rdpi_inverse": RDPIInverseParams, "preisach": PreisachParams, "creep": CreepParams,
                "log_creep": LogCreepParams, "bouc_wen": BoucWenParams}
@@ -32,8 +38,10 @@ def model_from_dict(d: dict):
         if kind not in classes:
             raise ParameterError(f"model: unknown kind {kind!r} (expected one of {', '.join(classes)})")
         return classes[kind](**d), offset
-    except TypeError as exc:
-        raise ParameterError(f"model: fields do not match kind {kind!r} ({exc})") from None
+    except ParameterError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"model: fields do not match kind {kind!r} ({type(exc).__name__}: {exc})") from None
 
 
 def save_model(path, model, offset: float = 0.0) -> Path:
@@ -46,12 +54,26 @@ def save_model(path, model, offset: float = 0.0) -> Path:
 
 
 def load_model(path):
-    """Read a model JSON written by :func:`save_model` or ``piezokit fit``; ``(model, offset)``."""
+    """Read a model JSON written by :func:`save_model` or ``piezokit fit``; ``(model, offset)``.
+
+    Every bad file (missing, a folder, not UTF-8 text, not JSON, not a JSON object, fields
+    that do not fit the model kind) raises one :class:`ParameterError` naming the file.
+    """
+    from piezokit.io.files import read_json
+
     path = Path(path)
-    try:
-        d = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    d = read_json(path, "model file")
     if isinstance(d, dict) and "params" in d and "kind" not in d:
         d = d["params"]
-    return model_from_dict(d)
+    if not isinstance(d, dict):
+        raise ParameterError(f"model file {str(path)!r}: expected a JSON object with a 'kind' key, "
+                             f"got a JSON {_json_type(d)}")
+    try:
+        return model_from_dict(d)
+    except ParameterError as exc:
+        raise ParameterError(f"model file {str(path)!r}: {exc}") from None
+
+
+def _json_type(value) -> str:
+    return {list: "array", str: "string", int: "number", float: "number", bool: "boolean",
+            type(None): "null", dict: "object"}.get(type(value), type(value).__name__)

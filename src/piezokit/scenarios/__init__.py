@@ -8,7 +8,6 @@ raises a one-line :class:`~piezokit.errors.ScenarioError` naming the field other
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import types
 import typing
 from importlib import resources
@@ -31,21 +30,32 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml"))
 
 
+def _looks_like_path(name: str) -> bool:
+    """True when ``name`` is meant as a file: a ``.toml`` suffix or a folder separator."""
+    return name.lower().endswith(".toml") or "/" in name or "\\" in name
+
+
 def _read(name_or_path: str) -> tuple[str, dict]:
+    """Label and parsed TOML of a built-in scenario name or of a scenario file path.
+
+    A built-in name wins over a file of the same name in the working folder; an argument
+    that looks like a path (``.toml`` suffix or a separator) is always a file, and a missing
+    file is reported as such, not as an unknown scenario.
+    """
+    from piezokit.io.files import parse_toml, read_text
+
+    names = builtin_names()
     p = Path(name_or_path)
-    if p.suffix == ".toml" and p.exists():
-        text, label = p.read_text(), p.name
-    else:
-        names = builtin_names()
-        if name_or_path not in names:
-            raise ScenarioError(f"unknown scenario {name_or_path!r}; built-in scenarios: {', '.join(names)} "
-                                "(or give the path of a .toml file)")
-        text = resources.files(__name__).joinpath(name_or_path + ".toml").read_text()
+    if name_or_path in names and not _looks_like_path(name_or_path):
+        text = resources.files(__name__).joinpath(name_or_path + ".toml").read_text(encoding="utf-8")
         label = name_or_path
-    try:
-        return label, tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario {label}: not valid TOML ({exc})") from None
+    elif _looks_like_path(name_or_path) or p.exists():
+        text, label = read_text(p, "scenario file", ScenarioError), p.name
+    else:
+        raise ScenarioError(f"unknown scenario {name_or_path!r}; built-in scenarios: {', '.join(names)} "
+                            "(or give the path of a .toml file)")
+    data = parse_toml(text, f"scenario {label}", ScenarioError)
+    return label, data
 
 
 def _type_ok(value: Any, tp: Any) -> bool:
@@ -92,8 +102,13 @@ def from_dict(cls: type, data: dict, where: str) -> Any:
             kwargs[name] = from_dict(tp, value, key)
         elif not _type_ok(value, tp):
             raise ScenarioError(f"{key}: expected {_tname(tp)}, got {type(value).__name__} {value!r}")
+        elif tp is float:
+            try:
+                kwargs[name] = float(value)
+            except OverflowError:
+                raise ScenarioError(f"{key}: number too large for a float ({str(value)[:20]}...)") from None
         else:
-            kwargs[name] = float(value) if tp is float else value
+            kwargs[name] = value
     try:
         return cls(**kwargs)
     except ParameterError as exc:
@@ -112,7 +127,7 @@ def load(name_or_path: str):
 
     label, data = _read(name_or_path)
     model = data.pop("model", None)
-    if model not in MODELS:
+    if not isinstance(model, str) or model not in MODELS:
         raise ScenarioError(f"scenario {label}: model: expected one of {', '.join(MODELS)}, got {model!r}")
     mod = importlib.import_module(MODELS[model])
     try:
