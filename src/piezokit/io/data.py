@@ -36,6 +36,7 @@ numbers are expected) raises one :class:`~piezokit.errors.DataError` naming the 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import re
 import warnings
@@ -411,6 +412,32 @@ def _tdms_values(path, channel, as_time: bool) -> np.ndarray:
     return raw.astype(np.float64)
 
 
+@contextlib.contextmanager
+def _nptdms_log():
+    """Collect nptdms's log warnings instead of printing them on stderr."""
+    import logging
+
+    from nptdms.log import log_manager
+
+    messages: list[str] = []
+
+    class Collect(logging.Handler):
+        def emit(self, record):
+            messages.append(record.getMessage())
+
+    handler, level = Collect(logging.WARNING), log_manager.console_handler.level
+    log_manager.console_handler.setLevel(logging.CRITICAL + 1)
+    loggers = [logging.getLogger("nptdms"), *log_manager.loggers.values()]
+    for log in loggers:
+        log.addHandler(handler)
+    try:
+        yield messages
+    finally:
+        for log in loggers:
+            log.removeHandler(handler)
+        log_manager.console_handler.setLevel(level)
+
+
 def load_tdms(path, time_col: str | int | None = "time", input_col: str | int = "input",
               output_col: str | int = "output", group: str | None = None, time_unit: str = "s",
               input_unit: str = "V", output_unit: str = "um") -> MeasuredData:
@@ -438,11 +465,21 @@ def load_tdms(path, time_col: str | int | None = "time", input_col: str | int = 
     path = check_file(path, "data file", DataError)
     specs = _specs(time_col, input_col, output_col)
     try:
-        f = TdmsFile.read(path)
-        groups = f.groups()
-    except Exception as exc:  # nptdms parses untrusted bytes and raises many types; all mean a bad file
-        raise DataError(f"{path}: not a readable TDMS file ({type(exc).__name__}: "
-                        f"{' '.join(str(exc).split())[:200]})") from None
+        with path.open("rb") as fh:
+            lead = fh.read(4)
+    except OSError as exc:
+        raise DataError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if lead != b"TDSm":
+        raise DataError(f"{path}: not a TDMS file (it does not start with the 'TDSm' tag)")
+    with _nptdms_log() as messages:
+        try:
+            f = TdmsFile.read(path)
+            groups = f.groups()
+        except Exception as exc:  # nptdms parses untrusted bytes and raises many types; all mean a bad file
+            raise DataError(f"{path}: not a readable TDMS file ({type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())[:200]})") from None
+    if messages:  # nptdms logs (and reads on) when a segment is damaged or cut short
+        raise DataError(f"{path}: damaged or truncated TDMS file (nptdms: {messages[0][:200]})")
     if not groups:
         raise DataError(f"{path}: the TDMS file has no group")
     g = groups[0] if group is None else next((x for x in groups if x.name == group), None)
