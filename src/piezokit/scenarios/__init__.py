@@ -48,13 +48,14 @@ def _read(name_or_path: str) -> tuple[str, dict]:
     p = Path(name_or_path)
     if name_or_path in names and not _looks_like_path(name_or_path):
         text = resources.files(__name__).joinpath(name_or_path + ".toml").read_text(encoding="utf-8")
-        label = name_or_path
+        label, where = name_or_path, f"scenario {name_or_path}"
     elif _looks_like_path(name_or_path) or p.exists():
         text, label = read_text(p, "scenario file", ScenarioError), p.name
+        where = f"scenario file {str(p)!r}"
     else:
         raise ScenarioError(f"unknown scenario {name_or_path!r}; built-in scenarios: {', '.join(names)} "
                             "(or give the path of a .toml file)")
-    data = parse_toml(text, f"scenario {label}", ScenarioError)
+    data = parse_toml(text, where, ScenarioError)
     return label, data
 
 
