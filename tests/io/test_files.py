@@ -134,3 +134,22 @@ def test_model_json_wrong_types_and_values(tmp_path):
     p.write_bytes(b"\xef\xbb\xbf" + good.read_bytes())
     assert load_model(p)[1] == 0.25
     assert json.loads(good.read_text())["offset"] == 0.25
+
+
+@pytest.mark.parametrize("body, match", [
+    ("[a]\nx = nan\n", r"a\.x: expected a finite number, got nan"),
+    ("[a]\nx = [1.0, -inf]\n", r"a\.x\[1\]: expected a finite number, got -inf"),
+    ("x = " + "9" * 400 + "\n", r"x: number too large \(400 digits\)"),
+])
+def test_toml_nan_inf_and_huge_integers_are_refused_naming_the_key(tmp_path, body, match):
+    p = tmp_path / "c.toml"
+    p.write_text(body)
+    with pytest.raises(ParameterError, match=match):
+        read_toml(p, "design file")
+
+
+def test_json_huge_integer_is_refused(tmp_path):
+    p = tmp_path / "m.json"
+    p.write_text('{"kind": "pi", "offset": ' + "9" * 400 + "}")
+    with pytest.raises(ParameterError, match="integer of 400 digits is too large"):
+        load_model(p)

@@ -25,8 +25,12 @@ def model_from_dict(d: dict):
     if not isinstance(kind, str):
         raise ParameterError(f"model: kind: expected a string, got {type(kind).__name__} {kind!r:.40}")
     offset = d.pop("offset", 0.0)
-    if isinstance(offset, bool) or not isinstance(offset, (int, float)) or not math.isfinite(offset):
-        raise ParameterError(f"model: offset: expected a finite number, got {offset!r:.40}")
+    try:
+        ok = not isinstance(offset, bool) and isinstance(offset, (int, float)) and math.isfinite(offset)
+    except OverflowError:
+        ok = False
+    if not ok:
+        raise ParameterError(f"model: offset: expected a finite number, got {str(offset)[:40]}")
     offset = float(offset)
     classes = {"pi": PIParams, "mpi": MPIParams, "mpi_inverse": MPIInverseParams, "rdpi": RDPIParams,
                "rdpi_inverse": RDPIInverseParams, "preisach": PreisachParams, "creep": CreepParams,

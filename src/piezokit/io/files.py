@@ -2,14 +2,17 @@
 
 Every failure becomes one :mod:`piezokit.errors` exception whose message names the file and
 what was expected: a missing path, a folder, an unreadable file, bytes that are not UTF-8
-text (binary files), invalid TOML or JSON, nesting too deep to parse, or an integer too long
-to convert. A UTF-8 byte-order mark at the start is accepted and removed (editors on Windows
-write one; it carries no meaning in UTF-8).
+text (binary files), invalid TOML or JSON, nesting too deep to parse, an integer too large
+for a float, or a ``nan``/``inf`` value (no piezokit setting or model parameter takes one;
+JSON's ``NaN``/``Infinity`` literals and overflowing numbers such as ``1e999`` likewise).
+A UTF-8 byte-order mark at the start is accepted and removed (editors on Windows write one;
+it carries no meaning in UTF-8).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from pathlib import Path
 
@@ -148,13 +151,33 @@ def parse_toml(text: str, label: str, error: type[Exception] = ParameterError) -
     dict
     """
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{label}: not valid TOML ({exc})") from None
     except RecursionError:
         raise error(f"{label}: not valid TOML (arrays or tables nested too deeply)") from None
     except ValueError as exc:  # int('1' * 5000): too many digits
         raise error(f"{label}: not valid TOML ({exc})") from None
+    _check_numbers(data, "", label, error)
+    return data
+
+
+def _check_numbers(value, key: str, label: str, error: type[Exception]) -> None:
+    """Refuse nan, inf and integers that no float can hold: no piezokit setting takes them."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_numbers(v, f"{key}.{k}" if key else str(k), label, error)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_numbers(v, f"{key}[{i}]", label, error)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise error(f"{label}: {key or 'value'}: expected a finite number, got {value}")
+    elif isinstance(value, int) and not isinstance(value, bool) and abs(value) > _MAX_INT:
+        raise error(f"{label}: {key or 'value'}: number too large ({len(str(abs(value)))} digits)")
+
+
+#: Largest integer accepted in a TOML or JSON file (about the largest float, 1.8e308).
+_MAX_INT = int(1.7e308)
 
 
 def read_toml(path, what: str = "file", error: type[Exception] = ParameterError) -> dict:
@@ -200,7 +223,7 @@ def read_json(path, what: str = "file", error: type[Exception] = ParameterError)
     label = f"{what} {str(path)!r}"
     text = read_text(path, what, error)
     try:
-        return json.loads(text, parse_constant=_no_constant, parse_float=_finite_float)
+        return json.loads(text, parse_constant=_no_constant, parse_float=_finite_float, parse_int=_float_sized_int)
     except json.JSONDecodeError as exc:
         raise error(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
     except RecursionError:
@@ -213,4 +236,11 @@ def _finite_float(s: str) -> float:
     v = float(s)
     if v in (float("inf"), float("-inf")):
         raise ValueError(f"number {s[:30]} overflows a float")
+    return v
+
+
+def _float_sized_int(s: str) -> int:
+    v = int(s)
+    if abs(v) > _MAX_INT:
+        raise ValueError(f"integer of {len(s)} digits is too large")
     return v

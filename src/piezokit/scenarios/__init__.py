@@ -89,12 +89,13 @@ def from_dict(cls: type, data: dict, where: str) -> Any:
     the dataclass's own validation rejects raise :class:`ScenarioError` naming ``where.key``.
     """
     if not isinstance(data, dict):
-        raise ScenarioError(f"{where}: expected a table, got {type(data).__name__}")
+        raise ScenarioError(f"{where or 'scenario'}: expected a table, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ScenarioError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(fields)}")
+        raise ScenarioError(f"{where + ': ' if where else ''}unknown key {unknown[0]!r}; "
+                            f"valid keys: {', '.join(fields)}")
     kwargs = {}
     for name, value in data.items():
         tp = hints[name]
