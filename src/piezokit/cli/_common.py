@@ -73,7 +73,9 @@ def one_line_errors(func: Callable) -> Callable:
         except Exception as exc:  # an internal error: one line, unless debugging
             if os.environ.get(DEBUG_ENV) == "1":
                 raise
-            fail(f"internal error ({type(exc).__name__}: {exc}); rerun with {DEBUG_ENV}=1 for the traceback",
+            text = " ".join(str(exc).split())
+            text = text if len(text) <= 300 else text[:300] + "..."
+            fail(f"internal error ({type(exc).__name__}: {text}); rerun with {DEBUG_ENV}=1 for the traceback",
                  code=1)
 
     return wrapper

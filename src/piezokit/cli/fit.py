@@ -11,6 +11,10 @@ from piezokit.cli._common import fail, one_line_errors, print_json
 
 MODELS = ("pi", "mpi", "bouc_wen", "preisach", "creep", "rdpi_inverse")
 
+#: How a column is named on the command line (see piezokit.io.data).
+COLUMN_HELP = ("A name (CSV header, HDF5 dataset, TDMS channel) or a 0-based index: 0 is the first column; "
+               "a headerless CSV needs indices.")
+
 
 def _load(data: Path, time_col, input_col, output_col, time_unit, input_unit, output_unit):
     from piezokit.io.data import load_data
@@ -50,9 +54,9 @@ def register(app: typer.Typer) -> None:
     def fit(
         model: str = typer.Argument(..., help=f"Model to fit: {', '.join(MODELS)}."),
         data: Path = typer.Option(..., "--data", help="CSV, HDF5 or TDMS record."),
-        time_col: str = typer.Option("time", "--time-col", help="Time column ('' if none)."),
-        input_col: str = typer.Option("input", "--input-col", help="Input column."),
-        output_col: str = typer.Option("output", "--output-col", help="Output column."),
+        time_col: str = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}"),
+        input_col: str = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}"),
+        output_col: str = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}"),
         time_unit: str = typer.Option("s", help="Unit of the time column."),
         input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
         output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),
@@ -107,9 +111,9 @@ def register(app: typer.Typer) -> None:
     def compensate(
         model_json: Path = typer.Argument(..., help="Model JSON written by 'piezokit fit'."),
         data: Path = typer.Option(..., "--data", help="Measured record of the plant."),
-        time_col: str = typer.Option("time", "--time-col", help="Time column ('' if none)."),
-        input_col: str = typer.Option("input", "--input-col"),
-        output_col: str = typer.Option("output", "--output-col"),
+        time_col: str = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}"),
+        input_col: str = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}"),
+        output_col: str = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}"),
         time_unit: str = typer.Option("s"),
         input_unit: str = typer.Option("V"),
         output_unit: str = typer.Option("um"),
