@@ -108,12 +108,16 @@ class MeasuredData:
         return float(np.mean(np.diff(self.time)))
 
 
+def _scaled(a: np.ndarray, factor: float) -> np.ndarray:
+    return a if factor == 1.0 else a * factor  # no copy of a large record in canonical units
+
+
 def _finish(path, t, u, y, time_unit, input_unit, output_unit) -> MeasuredData:
-    u = V.finite_array(f"input column of {path}", u) * unit_factor("input_unit", input_unit)
-    y = V.finite_array(f"output column of {path}", y) * unit_factor("output_unit", output_unit)
+    u = _scaled(V.finite_array(f"input column of {path}", u), unit_factor("input_unit", input_unit))
+    y = _scaled(V.finite_array(f"output column of {path}", y), unit_factor("output_unit", output_unit))
     arrays = {"input": u, "output": y}
     if t is not None:
-        t = V.time_vector(f"time column of {path}", t) * unit_factor("time_unit", time_unit)
+        t = _scaled(V.time_vector(f"time column of {path}", t), unit_factor("time_unit", time_unit))
         arrays["time"] = t
     V.same_length(**arrays)
     return MeasuredData(time=t, input=u, output=y, source=str(path))
