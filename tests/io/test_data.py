@@ -209,3 +209,11 @@ def test_tdms_channel_index_and_string_channel(tmp_path):
     cut.write_bytes(p.read_bytes()[:-60])
     with pytest.raises(DataError, match=r"cut.tdms: (damaged or truncated|not a readable) TDMS file"):
         load_tdms(cut, time_col="t", input_col="u", output_col="y")
+
+
+def test_csv_crlf_quoted_header_and_semicolons(tmp_path):
+    p = tmp_path / "w.csv"
+    p.write_bytes(b'"time";"input";"output"\r\n0;1;2\r\n1;2;4\r\n')
+    d = load_csv(p)
+    np.testing.assert_array_equal(d.output, [2.0, 4.0])
+    np.testing.assert_array_equal(d.time, [0.0, 1.0])
