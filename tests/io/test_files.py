@@ -153,3 +153,12 @@ def test_json_huge_integer_is_refused(tmp_path):
     p.write_text('{"kind": "pi", "offset": ' + "9" * 400 + "}")
     with pytest.raises(ParameterError, match="integer of 400 digits is too large"):
         load_model(p)
+
+
+def test_unusable_paths_are_one_error(tmp_path):
+    with pytest.raises(ParameterError, match="File name too long"):
+        read_text(tmp_path / ("a" * 5000))
+    with pytest.raises(ParameterError, match="not a valid path"):
+        read_text("a\x00b.toml")
+    with pytest.raises(ScenarioError, match="unknown scenario"):
+        scenarios.load("b" * 5000)

@@ -47,12 +47,18 @@ def check_file(path, what: str = "file", error: type[Exception] = ParameterError
         When the path does not exist, is a folder or is not a regular file.
     """
     p = Path(path)
-    if p.is_dir():
-        raise error(f"{what} {str(p)!r}: is a folder, expected a file")
-    if not p.exists():
-        raise error(f"{what} {str(p)!r}: the file does not exist")
-    if not p.is_file():
-        raise error(f"{what} {str(p)!r}: not a regular file")
+    name = str(p) if len(str(p)) <= 200 else str(p)[:200] + "..."
+    try:
+        if p.is_dir():
+            raise error(f"{what} {name!r}: is a folder, expected a file")
+        if not p.exists():
+            raise error(f"{what} {name!r}: the file does not exist")
+        if not p.is_file():
+            raise error(f"{what} {name!r}: not a regular file")
+    except OSError as exc:  # name too long, permission denied on a parent folder, ...
+        raise error(f"{what} {name!r}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # an embedded NUL character
+        raise error(f"{what} {name!r}: not a valid path ({exc})") from None
     return p
 
 

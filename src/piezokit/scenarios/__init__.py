@@ -35,6 +35,13 @@ def _looks_like_path(name: str) -> bool:
     return name.lower().endswith(".toml") or "/" in name or "\\" in name
 
 
+def _exists(p: Path) -> bool:
+    try:
+        return p.exists()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL character
+        return False
+
+
 def _read(name_or_path: str) -> tuple[str, dict]:
     """Label and parsed TOML of a built-in scenario name or of a scenario file path.
 
@@ -49,7 +56,7 @@ def _read(name_or_path: str) -> tuple[str, dict]:
     if name_or_path in names and not _looks_like_path(name_or_path):
         text = resources.files(__name__).joinpath(name_or_path + ".toml").read_text(encoding="utf-8")
         label, where = name_or_path, f"scenario {name_or_path}"
-    elif _looks_like_path(name_or_path) or p.exists():
+    elif _looks_like_path(name_or_path) or _exists(p):
         text, label = read_text(p, "scenario file", ScenarioError), p.name
         where = f"scenario file {str(p)!r}"
     else:
