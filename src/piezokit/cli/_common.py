@@ -63,8 +63,6 @@ def one_line_errors(func: Callable) -> Callable:
         except PiezokitError as exc:
             fail(str(exc))
         except OSError as exc:
-            if os.environ.get(DEBUG_ENV) == "1":
-                raise
             fail(_os_message(exc))
         except UnicodeDecodeError as exc:
             fail(f"not UTF-8 text (byte at offset {exc.start}); save the file as UTF-8")
