@@ -9,6 +9,7 @@ import typer
 
 from piezokit.cli import _record as R
 from piezokit.cli._common import fail, one_line_errors, print_json
+from piezokit.cli.fit import COLUMN_HELP
 
 
 def register(app: typer.Typer) -> None:
@@ -19,9 +20,9 @@ def register(app: typer.Typer) -> None:
     def validate(
         model_json: Path = typer.Argument(..., help="Model JSON written by 'piezokit fit'."),
         data: Path = typer.Option(..., "--data", help="CSV, HDF5 or TDMS record to predict."),
-        time_col: str = typer.Option("time", "--time-col", help="Time column ('' if none)."),
-        input_col: str = typer.Option("input", "--input-col", help="Input column."),
-        output_col: str = typer.Option("output", "--output-col", help="Output column."),
+        time_col: str = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}"),
+        input_col: str = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}"),
+        output_col: str = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}"),
         time_unit: str = typer.Option("s", help="Unit of the time column."),
         input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
         output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),

@@ -12,6 +12,7 @@ model's y_0 and lost it).
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from piezokit.errors import ParameterError
@@ -37,11 +38,17 @@ def model_from_dict(d: dict):
         raise ParameterError("model: expected a JSON object with a 'kind' key")
     d = dict(d)
     kind = d.pop("kind")
+    if not isinstance(kind, str):
+        raise ParameterError(f"model: kind: expected a string, got {type(kind).__name__} {kind!r:.40}")
+    offset = d.pop("offset", 0.0)
     try:
-        offset = float(d.pop("offset", 0.0))
-    except (TypeError, ValueError):
-        raise ParameterError("model: 'offset' must be a number") from None
-    if not isinstance(kind, str) or kind not in OPERATORS:
+        ok = not isinstance(offset, bool) and isinstance(offset, (int, float)) and math.isfinite(offset)
+    except OverflowError:
+        ok = False
+    if not ok:
+        raise ParameterError(f"model: offset: expected a finite number, got {str(offset)[:40]}")
+    offset = float(offset)
+    if kind not in OPERATORS:
         raise ParameterError(f"model: unknown kind {kind!r} (expected one of {', '.join(OPERATORS)})")
     cls = OPERATORS[kind].params_class
     try:
@@ -49,8 +56,10 @@ def model_from_dict(d: dict):
             d.pop("substeps", None)  # written by earlier versions (RK4 sub-steps), now unused
             return BoucWenCompensator(BoucWenParams(**d)), offset
         return cls(**d), offset
-    except TypeError as exc:
-        raise ParameterError(f"model: fields do not match kind {kind!r} ({exc})") from None
+    except ParameterError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"model: fields do not match kind {kind!r} ({type(exc).__name__}: {exc})") from None
 
 
 def save_model(path, model, offset: float = 0.0) -> Path:
@@ -80,6 +89,10 @@ def save_model(path, model, offset: float = 0.0) -> Path:
 def load_model(path):
     """Read a model JSON written by :func:`save_model` or ``piezokit fit``.
 
+    Every bad file (missing, a folder, not UTF-8 text, not JSON, not a JSON object, fields
+    that do not fit the model kind) raises one :class:`ParameterError` naming the file; a
+    UTF-8 BOM is accepted.
+
     Parameters
     ----------
     path : str or Path
@@ -89,15 +102,21 @@ def load_model(path):
     tuple
         ``(model, offset)``.
     """
+    from piezokit.io.files import read_json
+
     path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"{path}: is a folder, expected a model JSON file")
-    try:
-        d = json.loads(path.read_text(encoding="utf-8-sig"))   # a UTF-8 BOM is accepted
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    except UnicodeDecodeError:
-        raise ParameterError(f"{path}: not a text file (expected a model JSON file)") from None
+    d = read_json(path, "model file")
     if isinstance(d, dict) and "params" in d and "kind" not in d:
         d = d["params"]
-    return model_from_dict(d)
+    if not isinstance(d, dict):
+        raise ParameterError(f"model file {str(path)!r}: expected a JSON object with a 'kind' key, "
+                             f"got a JSON {_json_type(d)}")
+    try:
+        return model_from_dict(d)
+    except ParameterError as exc:
+        raise ParameterError(f"model file {str(path)!r}: {exc}") from None
+
+
+def _json_type(value) -> str:
+    return {list: "array", str: "string", int: "number", float: "number", bool: "boolean",
+            type(None): "null", dict: "object"}.get(type(value), type(value).__name__)
