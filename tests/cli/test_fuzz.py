@@ -279,6 +279,7 @@ def test_fuzz_compensate_model_argument():
             m = _write(tmp, "m.json", raw)
             d = _write(tmp, "r.csv", data_seeds(".csv")[0])
             check_cli(["compensate", str(m), "--data", str(d)])
+            check_cli(["validate", str(m), "--data", str(d)])
 
     case()
 
@@ -293,6 +294,7 @@ def test_fuzz_fit_and_compensate_data_argument(stubs, suffix):
             m = _write(tmp, "m.json", model_seeds()[0])
             check_cli(["fit", "pi", "--data", str(d), "--out", str(Path(tmp) / "out")], ok_codes=())
             check_cli(["compensate", str(m), "--data", str(d)])
+            check_cli(["validate", str(m), "--data", str(d)])
 
     case()
 

@@ -56,10 +56,15 @@ def register(app: typer.Typer) -> None:
         pred = entry.predict(mdl, x, dt) + offset
         if target.shape[0] - k < 2:
             fail(f"--warmup: the warm-up leaves {target.shape[0] - k} samples to compare, at least 2 are needed")
+        if not np.all(np.isfinite(pred)):
+            fail(f"{model_json}: the model's prediction of this record is not finite (overflow); "
+                 "check the record's units (--input-unit/--output-unit)")
         rms_pct, max_pct = error_metrics(target[k:], pred[k:])
         err = pred[k:] - target[k:]
+        scale = float(np.max(np.abs(err))) or 1.0
+        rms = scale * float(np.sqrt(np.mean((err / scale) ** 2)))
         result = {"model": entry.kind, "rms_pct": rms_pct, "max_pct": max_pct,
-                  "rms": float(np.sqrt(np.mean(err * err))), "n_samples": int(target.shape[0] - k),
+                  "rms": rms, "n_samples": int(target.shape[0] - k),
                   "predicts": "input" if entry.direction == "inverse" else "output",
                   "window_s": list(prep.window) if prep.window else None, "warmup": prep.warmup_dict(),
                   "record_start": prep.start.to_dict(), "model_file": str(model_json), "data": str(data)}

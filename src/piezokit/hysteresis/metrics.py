@@ -69,5 +69,5 @@ def error_metrics(y, y_model) -> tuple[float, float]:
     span = np.ptp(y)
     if span == 0.0:
         raise DataError("y: output is constant, errors relative to its peak-to-peak are undefined")
-    e = ym - y
-    return float(100.0 * np.sqrt(np.mean(e * e)) / span), float(100.0 * np.max(np.abs(e)) / span)
+    e = (ym - y) / span   # scaled first, so that records of any magnitude do not overflow
+    return float(100.0 * np.sqrt(np.mean(e * e))), float(100.0 * np.max(np.abs(e)))
