@@ -96,14 +96,15 @@ def write_results(out_dir: Path, *, case: str, seed: str, started: float, report
     Returns
     -------
     dict
-        ``case``, ``seed``, ``wall_time_s``, ``report``, ``quantities`` (as dicts), then ``extra``.
+        ``case``, ``seed``, ``wall_time_s``, ``report`` (the file name, relative to ``out_dir``:
+        the folder is renamed when the command finishes), ``quantities`` (as dicts), then
+        ``extra``. ``piezokit reproduce`` prints the report's final path.
     """
-    result = {"case": case, "seed": seed, "wall_time_s": time.perf_counter() - started, "report": str(report),
+    result = {"case": case, "seed": seed, "wall_time_s": time.perf_counter() - started, "report": Path(report).name,
               "quantities": [q.to_dict() for q in quantities], **extra}
     (Path(out_dir) / "results.json").write_text(json.dumps(result, indent=2, ensure_ascii=False), encoding="utf-8")
     if not as_json:
         print_table(quantities)
-        print(f"\nreport: {report}   ({result['wall_time_s']:.1f} s)")
     return result
 
 

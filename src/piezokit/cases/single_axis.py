@@ -188,12 +188,14 @@ def metrics(sc: Scenario, res: sim.SimulationResult) -> dict:
         "max_amplifier_V": float(np.abs(res["v_amp"]).max()),
         "hysteresis_state_peak_V": float(np.abs(hx).max()),
         "steps": int(round(sc.sim.duration / sc.sim.dt)) + 1,
-        "sim_wall_s": float(res.wall_time),
     }
 
 
 def run(sc: Scenario, out_dir: Path) -> RunSummary:
-    """Simulate the scenario and write the run folder."""
+    """Simulate the scenario and write the run folder (wall times in timing.json, not metrics.json)."""
+    import time
+
+    t0 = time.perf_counter()
     model = build(sc).build()
     res = model.simulate(sc.sim.duration, seed=sc.sim.seed, log_every=sc.sim.log_every)
     m = metrics(sc, res)
@@ -211,11 +213,12 @@ def run(sc: Scenario, out_dir: Path) -> RunSummary:
     ctrl = "analog" if sc.controller.sample_rate == 0 else f"digital at {sc.controller.sample_rate:g} Hz"
     rep = Report(
         title=sc.title,
-        intro=(f"{m['steps']} steps of {sc.sim.dt:g} s simulated in {m['sim_wall_s']:.3f} s wall. "
+        intro=(f"{m['steps']} steps of {sc.sim.dt:g} s simulated in {res.wall_time:.3f} s wall. "
                f"PI controller kp = {sc.controller.kp:g}, ki = {sc.controller.ki:g} 1/s ({ctrl})."),
         tables=(Table("Tracking", ("metric", "value"), tuple((k, v) for k, v in m.items())),),
         figures=(Figure("tracking.png", "Reference and position; control effort"),
                  Figure("error.png", "Tracking error"),
                  Figure("hysteresis.png", "Hysteresis loop (Bouc-Wen block input/output)")),
     )
-    return write_run_folder(out_dir, m, res, rep)
+    timing = {"simulation_s": float(res.wall_time), "total_s": time.perf_counter() - t0}
+    return write_run_folder(out_dir, m, res, rep, timing=timing)

@@ -10,6 +10,7 @@ from typing import Any, Callable
 import numpy as np
 import typer
 
+from piezokit._interrupt import catch_interrupts
 from piezokit.errors import PiezokitError
 
 
@@ -20,16 +21,27 @@ def fail(message: str, code: int = 2) -> None:
 
 
 def one_line_errors(func: Callable) -> Callable:
-    """Turn piezokit errors (and missing files) raised by a command into one-line messages."""
+    """Turn piezokit errors (and missing files) raised by a command into one-line messages.
+
+    Ctrl-C prints ``interrupted`` on stderr and exits with 130 (128 + SIGINT), also when the
+    interrupt arrived where Python could only drop it (see :mod:`piezokit._interrupt`).
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
-            return func(*args, **kwargs)
+            with catch_interrupts():
+                return func(*args, **kwargs)
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            raise typer.Exit(130) from None
         except PiezokitError as exc:
             fail(str(exc))
         except FileNotFoundError as exc:
             fail(f"file not found: {exc.filename or exc}")
+        except OSError as exc:  # e.g. the disk filled up while writing
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"cannot write or read {where}{exc.strerror or exc}", code=1)
 
     return wrapper
 

@@ -18,9 +18,16 @@ def register(app: typer.Typer) -> None:
     def run_cmd(
         scenario: Optional[str] = typer.Argument(None, help="Built-in scenario name or path of a .toml file "
                                                  "(default: the built-in default scenario)."),
-        out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default: runs/<scenario>)."),
+        out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default: runs/<scenario>); "
+                                           "an existing non-empty folder is refused unless --overwrite."),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing run folder as a whole "
+                                       "(only when the new one is complete)."),
     ) -> None:
-        """Simulate a scenario; write metrics.json, figures (PNG), report.html and signals.h5."""
+        """Simulate a scenario; write metrics.json, timing.json, figures (PNG), report.html and signals.h5.
+
+        The folder is written beside the target under a temporary name and renamed at the end, so
+        an interrupted or failed run leaves no folder that looks complete.
+        """
         import importlib
         import time
 
@@ -28,13 +35,17 @@ def register(app: typer.Typer) -> None:
         from rich.table import Table
 
         from piezokit import scenarios
+        from piezokit.cases.runfolder import staged_folder
 
         t0 = time.perf_counter()
         name = scenario or scenarios.DEFAULT
         label, sc = scenarios.load(name)
         mod = importlib.import_module(scenarios.MODELS[_model_of(name)])
-        out_dir = out or Path("runs") / Path(label).stem
-        summary = mod.run(sc, out_dir)
+        target = out or Path("runs") / Path(label).stem
+        # checked (and the temporary folder created) before the simulation starts
+        with staged_folder(target, overwrite=overwrite) as st:
+            summary = mod.run(sc, st.path)
+        summary = summary.moved_to(target)
         con = Console()
         con.print(f"[bold]{label}[/bold]: {getattr(sc, 'title', '')}")
         tab = Table()

@@ -176,7 +176,6 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
     R.write_reproduce_report(result, figs, out_dir)
     if not as_json:
         print_tables(result)
-        print(f"report: {out_dir / 'report.html'}  ({result['wall_s']:.1f} s)")
     return result
 
 

@@ -220,8 +220,7 @@ def simulate(sc: Scenario, *, duration: float | None = None) -> StmRun:
     res = d.build().simulate(ts + t_scan, seed=sc.sim.seed, log_every=sc.sim.log_every)
     win = res.time >= ts - 1e-12
     m = scan_metrics(res, win, traj, mdl)
-    m.update(trajectory=sc.trajectory, case=sc.case, steps=int(round((ts + t_scan) / sc.sim.dt)) + 1,
-             sim_wall_s=float(res.wall_time))
+    m.update(trajectory=sc.trajectory, case=sc.case, steps=int(round((ts + t_scan) / sc.sim.dt)) + 1)
     return StmRun(sc, mdl, traj, res, win, m)
 
 
@@ -283,6 +282,6 @@ def run(sc: Scenario, out_dir: Path) -> RunSummary:
         r.metrics["image_correlation"] = float(cmp.correlation)
     gwy = save_gwy(out_dir / "topography.gwy", imgs, title="Height")
     figs = R.run_figures(r, out_dir, imgs)
-    r.metrics["wall_s"] = time.perf_counter() - t0
+    timing = {"simulation_s": float(r.result.wall_time), "total_s": time.perf_counter() - t0}
     rep = R.run_report(r, figs)
-    return write_run_folder(out_dir, r.metrics, r.result, rep, extra_files=(gwy,))
+    return write_run_folder(out_dir, r.metrics, r.result, rep, extra_files=(gwy,), timing=timing)
