@@ -26,7 +26,7 @@ from piezokit import sim
 from piezokit.cases.runfolder import RunSummary, write_run_folder
 from piezokit.hysteresis.bouc_wen import BoucWenParams
 from piezokit.report.figures import plot_signals, plot_xy
-from piezokit.report.html import Figure, Report, Table
+from piezokit.report.html import Figure, Report, metric_table
 
 
 @dataclass(frozen=True)
@@ -130,6 +130,18 @@ class Scenario:
     reference: ReferenceSettings = field(default_factory=ReferenceSettings)
 
 
+#: Probe name → legend text of the figures.
+SIGNAL_LABELS = {
+    "ref": "reference (sensor volts)",
+    "z_ref": "reference position",
+    "z_p": "piezo position",
+    "v_x": "sensor output",
+    "u": "controller output",
+    "v_amp": "amplifier output",
+    "v_p": "hysteresis (Bouc-Wen) output",
+}
+
+
 def triangle(t: np.ndarray, rate: float) -> np.ndarray:
     """Triangle wave 0 → 1 → 0 with ``rate`` periods per second, starting at 0."""
     ph = np.mod(t * rate, 1.0)
@@ -170,6 +182,20 @@ def build(sc: Scenario) -> sim.Diagram:
     return d
 
 
+#: metrics.json key → (description, unit) shown in the report.
+METRICS = {
+    "rms_error_nm": ("RMS position error (reference − piezo position), whole run", "nm"),
+    "max_error_nm": ("largest position error, whole run", "nm"),
+    "rms_error_pct": ("RMS position error, whole run", "% of range"),
+    "rms_error_after_startup_pct": ("RMS position error after the first quarter line", "% of range"),
+    "max_error_after_startup_pct": ("largest position error after the first quarter line", "% of range"),
+    "max_control_V": ("largest controller output", "V"),
+    "max_amplifier_V": ("largest amplifier output", "V"),
+    "hysteresis_state_peak_V": ("largest hysteresis offset G_h·v − Bouc-Wen output", "V"),
+    "steps": ("simulated plant steps", ""),
+}
+
+
 def metrics(sc: Scenario, res: sim.SimulationResult) -> dict:
     """Tracking figures: position error z_ref − z_p over the whole run and after the first quarter line."""
     e = res["z_ref"] - res["z_p"]
@@ -202,20 +228,22 @@ def run(sc: Scenario, out_dir: Path) -> RunSummary:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     plot_signals(res, [["z_ref", "z_p"], ["u", "v_amp"]], out_dir / "tracking.png",
-                 title="Raster line: reference and piezo position; control and amplifier voltage")
+                 title="Raster line: reference and piezo position; control and amplifier voltage",
+                 labels=SIGNAL_LABELS, ylabels=("position", "voltage"))
     from piezokit.sim.result import SimulationResult
 
     err = SimulationResult(time=res.time, signals={"error": res["z_ref"] - res["z_p"]}, units={"error": "m"},
                            final_state=res.final_state, dt=res.dt, log_every=res.log_every)
-    plot_signals(err, [["error"]], out_dir / "error.png", title="Tracking error z_ref − z_p")
-    plot_xy(res["v_amp"], res["v_p"], out_dir / "hysteresis.png", xlabel="amplifier output v (V)",
-            ylabel="Bouc-Wen output G_h v − x_h (V)", title="Hysteresis loop seen by the piezo")
+    plot_signals(err, [["error"]], out_dir / "error.png", title="Tracking error: reference minus piezo position",
+                 labels={"error": "position error"}, ylabels=("error",))
+    plot_xy(res["v_amp"], res["v_p"], out_dir / "hysteresis.png", xlabel="amplifier output (V)",
+            ylabel="hysteresis (Bouc-Wen) output (V)", title="Hysteresis loop seen by the piezo")
     ctrl = "analog" if sc.controller.sample_rate == 0 else f"digital at {sc.controller.sample_rate:g} Hz"
     rep = Report(
         title=sc.title,
         intro=(f"{m['steps']} steps of {sc.sim.dt:g} s simulated in {res.wall_time:.3f} s wall. "
                f"PI controller kp = {sc.controller.kp:g}, ki = {sc.controller.ki:g} 1/s ({ctrl})."),
-        tables=(Table("Tracking", ("metric", "value"), tuple((k, v) for k, v in m.items())),),
+        tables=(metric_table("Tracking", m, METRICS),),
         figures=(Figure("tracking.png", "Reference and position; control effort"),
                  Figure("error.png", "Tracking error"),
                  Figure("hysteresis.png", "Hysteresis loop (Bouc-Wen block input/output)")),

@@ -36,6 +36,38 @@ class Report:
     sections: tuple[tuple[str, str], ...] = field(default=())  # (heading, paragraph text)
 
 
+def metric_table(title: str, metrics: dict, info: dict, note: str = "") -> Table:
+    """A report table of figures of merit: description, value, unit, and the key as in metrics.json.
+
+    Parameters
+    ----------
+    title : str
+        Table heading.
+    metrics : dict
+        Name → value, as written to metrics.json.
+    info : dict
+        Name → (description in words, unit); the unit is "" for pure numbers and labels.
+    note : str
+        Text under the table.
+
+    Returns
+    -------
+    Table
+
+    Raises
+    ------
+    ParameterError
+        A metric has no entry in ``info`` (every number a reader sees must say what it is).
+    """
+    from piezokit.errors import ParameterError
+
+    missing = [k for k in metrics if k not in info]
+    if missing:
+        raise ParameterError(f"metrics: no description and unit for {', '.join(missing)}")
+    rows = tuple((info[k][0], v, info[k][1], k) for k, v in metrics.items())
+    return Table(title, ("quantity", "value", "unit", "key in metrics.json"), rows, note)
+
+
 def _cell(v) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"

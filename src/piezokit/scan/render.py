@@ -38,8 +38,33 @@ def _figure(figsize):
     return fig
 
 
-def render_image_png(image, path, title: str | None = None, cmap: str = "afmhot") -> Path:
-    """Write ``image`` (a ScanImage) as a PNG with physical axes and a labelled colour bar."""
+def _wrapped(title: str, fig, fontsize: float) -> str:
+    """``title`` broken into lines that fit the figure's width (≈ 0.6 em per character)."""
+    import textwrap
+
+    chars = max(20, int(fig.get_figwidth() * 72 / (0.6 * fontsize)))
+    return textwrap.fill(title, width=chars)
+
+
+def image_figure(image, title: str | None = None, cmap: str = "afmhot"):
+    """The matplotlib Figure of :func:`render_image_png` (physical axes, labelled colour bar).
+
+    The title is the figure's title, above the image and its colour bar, and is wrapped to the
+    figure's width, so a long title is never cut off.
+
+    Parameters
+    ----------
+    image : ScanImage
+        The image.
+    title : str, optional
+        Title; by default the coverage.
+    cmap : str
+        Matplotlib colour map.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from piezokit.scan.imaging import ScanImage
 
     if not isinstance(image, ScanImage):
@@ -55,10 +80,36 @@ def render_image_png(image, path, title: str | None = None, cmap: str = "afmhot"
                    aspect="equal")
     ax.set_xlabel(f"x ({uxy})")
     ax.set_ylabel(f"y ({uxy})")
-    cb = fig.colorbar(im, ax=ax)
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+    cax = make_axes_locatable(ax).append_axes("right", size="5%", pad=0.12)  # as tall as the image
+    cb = fig.colorbar(im, cax=cax)
     cb.set_label(f"z ({uz})")
-    ax.set_title(title if title is not None else f"coverage {100 * image.coverage:.1f} %")
+    text = title if title is not None else f"coverage {100 * image.coverage:.1f} %"
+    fig.suptitle(_wrapped(text, fig, 12.0), fontsize=12.0)
     fig.tight_layout()
+    return fig
+
+
+def render_image_png(image, path, title: str | None = None, cmap: str = "afmhot") -> Path:
+    """Write ``image`` (a ScanImage) as a PNG with physical axes and a labelled colour bar.
+
+    Parameters
+    ----------
+    image : ScanImage
+        The image.
+    path : str or Path
+        PNG file written.
+    title : str, optional
+        Title (wrapped to the figure's width); by default the coverage.
+    cmap : str
+        Matplotlib colour map.
+
+    Returns
+    -------
+    Path
+    """
+    fig = image_figure(image, title, cmap)
     out = Path(path)
     fig.savefig(out)
     return out

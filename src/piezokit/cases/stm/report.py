@@ -8,7 +8,7 @@ import numpy as np
 
 from piezokit.cases.results import pyplot
 from piezokit.cases.stm.metrics import BAND
-from piezokit.report.html import Figure, Report, Table
+from piezokit.report.html import Figure, Report, Table, metric_table
 
 CASE_TEXT = {"I": "SISO H∞ + feedforward, WITHOUT cross-coupling",
              "II": "SISO H∞ + feedforward, WITH cross-coupling",
@@ -37,10 +37,10 @@ def case_figure(run, path: Path, *, every: int = 5) -> Path:
     ax[2, 0].set_ylabel("Y (nm)")
     ax[2, 0].legend(fontsize=8, loc="upper right")
     ip = run.model.i_p
-    ax[2, 1].plot(t, g["i_t"] * 1e9, lw=0.5, label="i_t")
+    ax[2, 1].plot(t, g["i_t"] * 1e9, lw=0.5, label="tunneling current")
     for s in (-1, 1):
         ax[2, 1].axhline((1 + s * BAND) * ip * 1e9, color="r", ls="--", lw=1.0,
-                         label="±5 % band" if s > 0 else None)
+                         label="set-point ±5 %" if s > 0 else None)
     lo, hi = np.percentile(g["i_t"], [0.05, 99.95]) * 1e9
     span = max(hi - lo, 2.4 * BAND * ip * 1e9)
     mid = 0.5 * (lo + hi)
@@ -53,7 +53,8 @@ def case_figure(run, path: Path, *, every: int = 5) -> Path:
         a.grid(alpha=0.3)
     m = run.metrics
     fig.suptitle(f"{run.scenario.trajectory} scan, case {run.scenario.case}: {CASE_TEXT[run.scenario.case]}\n"
-                 f"MAE x {m['mae_x_nm']:.2f} nm, y {m['mae_y_nm']:.2f} nm; SD i_t {m['sd_z_pA']:.2f} pA; "
+                 f"mean abs. error x {m['mae_x_nm']:.2f} nm, y {m['mae_y_nm']:.2f} nm; "
+                 f"current SD {m['sd_z_pA']:.2f} pA; "
                  f"{100 * m['in_band']:.1f} % inside ±5 %", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -96,13 +97,14 @@ def run_figures(run, out_dir: Path, images: dict) -> tuple[Figure, ...]:
 
 def run_report(run, figures) -> Report:
     """The HTML page of one scenario run."""
-    rows = tuple((k, v) for k, v in run.metrics.items())
+    from piezokit.cases.stm.scenario import METRICS
+
     sc = run.scenario
     intro = (f"Trajectory {sc.trajectory}, case {sc.case} ({CASE_TEXT[sc.case]}); plant step {sc.sim.dt:g} s, "
              f"{sc.sim.settle:g} s of settling at the start point excluded from the metrics. "
              f"Noise {sc.plant.noise_asd:g} V/√Hz (bandwidth {sc.plant.noise_bandwidth:g} Hz), couplings "
              f"{sc.plant.coupling}, compensator reading {sc.plant.compensator}.")
-    return Report(title=sc.title, intro=intro, tables=(Table("Metrics", ("metric", "value"), rows),),
+    return Report(title=sc.title, intro=intro, tables=(metric_table("Metrics", run.metrics, METRICS),),
                   figures=tuple(figures))
 
 

@@ -224,6 +224,23 @@ def simulate(sc: Scenario, *, duration: float | None = None) -> StmRun:
     return StmRun(sc, mdl, traj, res, win, m)
 
 
+#: metrics.json key → (description, unit) shown in the report (eq 27, eq 28 of seed 000).
+METRICS = {
+    "mae_x_nm": ("mean absolute x tracking error over the scan (eq 27)", "nm"),
+    "mae_y_nm": ("mean absolute y tracking error over the scan (eq 27)", "nm"),
+    "mae_x_pct": ("mean absolute x tracking error over the scan", "% of x range"),
+    "mae_y_pct": ("mean absolute y tracking error over the scan", "% of y range"),
+    "sd_z_pA": ("standard deviation of the tunneling current (eq 28)", "pA"),
+    "in_band": ("share of the scan with the tunneling current within ±5 % of its set-point", "fraction"),
+    "max_dev_pct": ("largest deviation of the tunneling current from its set-point", "% of set-point"),
+    "mean_i_nA": ("mean tunneling current over the scan", "nA"),
+    "trajectory": ("scan trajectory", ""),
+    "case": ("control case (I, II, III of the paper)", ""),
+    "steps": ("simulated plant steps, settling included", ""),
+    "image_correlation": ("correlation of the recorded image with the true surface", ""),
+}
+
+
 def scan_metrics(res, win, traj, mdl: StmModel) -> dict:
     """MAE x, y (nm and % of range), SD of i_t (pA), share inside ±5 %, over the scan window."""
     xmin, xmax, ymin, ymax = traj.bounds()
