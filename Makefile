@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/piezokit run
+	$(BIN)/piezokit run --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
