@@ -48,11 +48,13 @@ def register(app: typer.Typer) -> None:
         summary = summary.moved_to(target)
         con = Console()
         con.print(f"[bold]{label}[/bold]: {getattr(sc, 'title', '')}")
+        info = getattr(mod, "METRICS", {})
         tab = Table()
         tab.add_column("metric")
         tab.add_column("value", justify="right")
+        tab.add_column("unit")
         for k, v in summary.metrics.items():
-            tab.add_row(k, f"{v:.4g}" if isinstance(v, float) else str(v))
+            tab.add_row(k, f"{v:.4g}" if isinstance(v, float) else str(v), info.get(k, ("", ""))[1])
         con.print(tab)
         con.print(f"run folder: {summary.out_dir}  (report: {summary.out_dir / 'report.html'}); "
                   f"{time.perf_counter() - t0:.1f} s")
