@@ -56,7 +56,17 @@ class RunSummary:
     timing: dict = field(default_factory=dict)
 
     def moved_to(self, out_dir: Path) -> "RunSummary":
-        """The same summary with ``out_dir`` and ``files`` under another folder (after a rename)."""
+        """The same summary with ``out_dir`` and ``files`` under another folder (after a rename).
+
+        Parameters
+        ----------
+        out_dir : Path
+            The folder the run folder was renamed to.
+
+        Returns
+        -------
+        RunSummary
+        """
         out_dir = Path(out_dir)
         return replace(self, out_dir=out_dir,
                        files=tuple(out_dir / Path(f).relative_to(self.out_dir) for f in self.files))
@@ -73,7 +83,20 @@ def _clean(v):
 
 
 def write_json(path: Path, data: dict) -> Path:
-    """Write ``data`` as indented JSON (non-finite numbers as null), keys in the given order."""
+    """Write ``data`` as indented JSON (non-finite numbers as null), keys in the given order.
+
+    Parameters
+    ----------
+    path : Path
+        File written.
+    data : dict
+        JSON-ready values (numpy scalars are converted).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     path.write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
     return path
@@ -234,6 +257,17 @@ class StagedFolder:
         old one deleted: at no moment does the target hold a mix of old and new files.
         Raises KeyboardInterrupt (and keeps the target untouched) if an interrupt was received
         during the run, even one that Python could not raise where it arrived.
+
+        Returns
+        -------
+        Path
+            The target, now holding the new folder.
+
+        Raises
+        ------
+        ParameterError
+            The target was filled or replaced by a file by another program during the run (the
+            staging folder is then kept and named in the message).
         """
         if interrupted():
             raise KeyboardInterrupt

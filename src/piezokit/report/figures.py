@@ -47,7 +47,24 @@ def scaled(values: np.ndarray, unit: str) -> tuple[np.ndarray, str]:
 
 def signals_figure(result, panels: Sequence[Sequence[str]], *, title: str = "", time_unit: str = "ms",
                    labels: dict | None = None, ylabels: Sequence[str] | None = None):
-    """The matplotlib Figure of :func:`plot_signals` (same parameters, no file).
+    """The matplotlib Figure of :func:`plot_signals`: one subplot per panel against time.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run (``time``, ``signals``, ``units``).
+    panels : sequence of sequence of str
+        Signal names per panel; signals in a panel should share a unit (metres are shown in
+        nm, amperes in nA).
+    title : str
+        Figure title.
+    time_unit : {"s", "ms", "us"}
+        Unit of the time axis.
+    labels : dict, optional
+        Signal name → legend text in words ("z_ref" → "reference position"); a signal without
+        one is shown under its name with underscores as spaces.
+    ylabels : sequence of str, optional
+        Per panel, the quantity on the y axis in words; the unit is appended in brackets.
 
     Returns
     -------
