@@ -90,6 +90,25 @@ def test_out_that_is_or_lies_in_a_file(tmp_path, make, match):
     assert sorted(os.listdir(tmp_path)) == ["f"]
 
 
+def test_overwrite_never_replaces_the_working_folder(tmp_path, monkeypatch):
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "thesis.tex").write_text("mine")
+    monkeypatch.chdir(work)
+    for target, overwrite in ((work, True), (tmp_path, True), (work, False)):  # "--out ." and a parent
+        with pytest.raises(ParameterError, match=r"^--out: .* holds the working folder"):
+            RF.stage(target, overwrite=overwrite)
+    assert os.listdir(work) == ["thesis.tex"]
+
+
+def test_symbolic_link_is_refused(tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    (tmp_path / "link").symlink_to(real)
+    with pytest.raises(ParameterError, match=r"^--out: .*link is a symbolic link"):
+        RF.stage(tmp_path / "link")
+
+
 def test_full_file_system_is_reported_before_the_work(tmp_path, monkeypatch):
     def full(folder):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))

@@ -161,12 +161,14 @@ def check_out_dir(target: Path, *, overwrite: bool = False, name: str = "--out")
     Raises
     ------
     ParameterError
-        ``target`` is a file, lies inside a file, or is a non-empty folder without
-        ``overwrite``.
+        ``target`` is a file, a symbolic link, lies inside a file, is a non-empty folder
+        without ``overwrite``, or is the working folder, one of its parents, the home or the
+        root folder (the folder is replaced by a rename at the end).
     """
     target = Path(os.path.abspath(Path(target).expanduser()))
-    if target.is_symlink() and not target.exists():
-        raise ParameterError(f"{name}: {target} is a broken symbolic link; expected a folder")
+    if target.is_symlink():
+        raise ParameterError(f"{name}: {target} is a symbolic link; give the folder itself "
+                             f"({os.path.realpath(target)})")
     if target.exists() and not target.is_dir():
         raise ParameterError(f"{name}: {target} is a file; expected a folder")
     for parent in target.parents:
@@ -174,6 +176,12 @@ def check_out_dir(target: Path, *, overwrite: bool = False, name: str = "--out")
             if not parent.is_dir():
                 raise ParameterError(f"{name}: {target} is inside a file ({parent} is not a folder)")
             break
+    here = Path(os.path.realpath(os.getcwd()))
+    if target.is_dir() and (here == target or target in here.parents or target == Path.home()
+                            or target.parent == target):
+        # the folder is replaced by a rename at the end: never the one the user works in
+        raise ParameterError(f"{name}: {target} holds the working folder or is the home or root folder; "
+                             "give a run folder below it")
     if target.is_dir() and any(target.iterdir()) and not overwrite:
         raise ParameterError(f"{name}: {target} exists and is not empty; choose another folder or pass "
                              "--overwrite to replace it")
