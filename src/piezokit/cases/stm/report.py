@@ -159,12 +159,17 @@ def write_reproduce_report(result: dict, figs, out_dir: Path) -> Path:
         title="Seed 000 reproduction: 3-axis STM, SISO vs MIMO H∞ with feedforward",
         intro=(f"9 nonlinear simulations (eq 1-15, Bouc-Wen x/y, exact tunneling law) and the current step, "
                f"{result['wall_s']:.0f} s wall. Notes beside a number explain differences of more than a factor 2."),
-        tables=(Table("Ours vs paper Tables 2-4", ("trajectory", "case", "MAE x nm", "paper", "MAE y nm", "paper",
-                                                   "SD i_t pA", "paper", "in ±5 %", "note"), tuple(rows)),
+        tables=(Table("Ours vs paper Tables 2-4", ("trajectory", "case", "MAE x (nm, % of range)", "paper (nm)",
+                                                   "MAE y (nm, % of range)", "paper (nm)", "current SD (pA)",
+                                                   "paper (pA)", "time in ±5 %", "note"), tuple(rows),
+                      note="MAE: mean absolute tracking error over the scan (eq 27). Current SD: standard "
+                           "deviation of the tunneling current (eq 28). Time in ±5 %: share of the scan with "
+                           "the current within ±5 % of its 0.5 nA set-point."),
                 Table("Improvement of the current SD, III over II (%)", ("trajectory", "ours", "paper"), imp),
                 Table("Current step, case III", ("", "settling (2 %) ms", "overshoot %"), step_rows),
-                Table("Readings that change the result (raster)", ("reading", "case", "scan s", "MAE x nm",
-                                                                    "MAE y nm", "SD i_t pA", "in ±5 %"), var),
+                Table("Readings that change the result (raster)", ("reading", "case", "scan (s)", "MAE x (nm)",
+                                                                    "MAE y (nm)", "current SD (pA)", "time in ±5 %"),
+                      var),
                 Table("H∞ designs", ("design", "order", "verified γ", "paper order", "paper γ"), dsg),
                 Table("Readings of the ambiguous text", ("item", "reading"), READINGS)),
         figures=tuple(Figure(f, c) for f, c in figs),
