@@ -109,5 +109,5 @@ def test_single_axis_report_describes_every_metric(tmp_path):
     html = (out / "report.html").read_text()
     for key in metrics:
         desc, unit = SA.METRICS[key]
-        assert f"<td>{desc}</td>" in html.replace("&#x27;", "'") and f"<td>{key}</td>" in html, key
+        assert f">{desc}</td>" in html.replace("&#x27;", "'") and f"<td>{key}</td>" in html, key
         assert unit or key == "steps"

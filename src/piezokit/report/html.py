@@ -69,9 +69,12 @@ def metric_table(title: str, metrics: dict, info: dict, note: str = "") -> Table
 
 
 def _cell(v) -> str:
+    """A table cell: numbers right-aligned (4 significant digits), long texts left-aligned."""
     if isinstance(v, float):
-        return f"{v:.4g}"
-    return html.escape(str(v))
+        return f"<td>{v:.4g}</td>"
+    text = str(v)
+    cls = " class='text'" if isinstance(v, str) and len(text) > 40 else ""
+    return f"<td{cls}>{html.escape(text)}</td>"
 
 
 _CSS = """
@@ -81,7 +84,7 @@ h1{font-size:1.6em;border-bottom:2px solid #3b6ea8;padding-bottom:.3em}
 h2{font-size:1.2em;margin-top:1.6em;color:#3b6ea8}
 table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
 th,td{border:1px solid #ccc;padding:.3em .7em;text-align:right}
-th{background:#eef3f9} td:first-child,th:first-child{text-align:left}
+th{background:#eef3f9} td:first-child,th:first-child,td.text{text-align:left}
 figure{margin:1.2em 0} figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:.9em;color:#555} .note{font-size:.9em;color:#555}
 """
@@ -99,7 +102,7 @@ def write_html(report: Report, path: str | Path) -> Path:
         parts.extend(f"<th>{html.escape(h)}</th>" for h in t.header)
         parts.append("</tr>")
         for r in t.rows:
-            parts.append("<tr>" + "".join(f"<td>{_cell(c)}</td>" for c in r) + "</tr>")
+            parts.append("<tr>" + "".join(_cell(c) for c in r) + "</tr>")
         parts.append("</table>")
         if t.note:
             parts.append(f"<p class='note'>{html.escape(t.note)}</p>")

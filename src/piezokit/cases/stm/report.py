@@ -132,13 +132,17 @@ READINGS = (
 )
 
 
+#: Keys of a run's notes → words for the report.
+NOTE_LABELS = {"mae_x_nm": "MAE x", "mae_y_nm": "MAE y", "sd_z_pA": "current SD"}
+
+
 def write_reproduce_report(result: dict, figs, out_dir: Path) -> Path:
     """The HTML report of ``piezokit reproduce stm``."""
     from piezokit.report.html import write_html
 
     rows = []
     for r in result["runs"]:
-        note = "; ".join(f"{k}: {v}" for k, v in r["notes"].items())
+        note = "; ".join(f"{NOTE_LABELS.get(k, k)}: {v}" for k, v in r["notes"].items())
         rows.append((r["trajectory"], r["case"], f"{r['mae_x_nm']:.2f} ({r['mae_x_pct']:.2f} %)",
                      r["paper_mae_x_nm"], f"{r['mae_y_nm']:.2f} ({r['mae_y_pct']:.2f} %)", r["paper_mae_y_nm"],
                      f"{r['sd_z_pA']:.2f}", r["paper_sd_z_pA"], f"{100 * r['in_band']:.1f} %", note))
