@@ -186,3 +186,22 @@ def test_reproduce_refuses_non_empty_out_before_the_case_starts(tmp_path, monkey
     r = runner.invoke(app, ["reproduce", "stick-slip", "--out", str(out)])
     _one_line_error(r, "not empty")
     assert calls == [] and os.listdir(out) == ["notes.txt"]
+
+
+@pytest.mark.slow
+def test_stm_metrics_are_byte_identical_for_the_same_seed_only(tmp_path):
+    """The STM scenario has seeded sensor noise: same seed, same bytes; another seed, other numbers."""
+    text = resources.files("piezokit.scenarios").joinpath("stm-raster-mimo.toml").read_text()
+    assert "duration = 0.0 " in text and "seed = 0\n" in text
+    text = text.replace("duration = 0.0 ", "duration = 0.02 ")
+    files = {}
+    for name, seed in (("a", 0), ("b", 0), ("c", 1)):
+        p = tmp_path / f"{name}.toml"
+        p.write_text(text.replace("seed = 0\n", f"seed = {seed}\n"))
+        r = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / name)])
+        assert r.exit_code == 0, r.output
+        files[name] = (tmp_path / name / "metrics.json").read_bytes()
+    assert files["a"] == files["b"]
+    a, c = json.loads(files["a"]), json.loads(files["c"])
+    assert a["sd_z_pA"] != c["sd_z_pA"]  # the seed reaches the noise, so equality above means something
+    assert json.loads((tmp_path / "a" / "timing.json").read_text())["simulation_s"] > 0
