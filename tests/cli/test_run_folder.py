@@ -205,3 +205,17 @@ def test_stm_metrics_are_byte_identical_for_the_same_seed_only(tmp_path):
     a, c = json.loads(files["a"]), json.loads(files["c"])
     assert a["sd_z_pA"] != c["sd_z_pA"]  # the seed reaches the noise, so equality above means something
     assert json.loads((tmp_path / "a" / "timing.json").read_text())["simulation_s"] > 0
+
+
+def test_disk_full_while_writing_is_one_line_and_leaves_no_folder(tmp_path, monkeypatch):
+    from piezokit.sim.result import SimulationResult
+
+    def full(self, path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(SimulationResult, "save", full)
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["run", str(short_scenario(tmp_path)), "--out", str(out)])
+    assert r.exit_code == 2 and r.stderr.count("\n") == 1, r.output
+    assert r.stderr.startswith("error: cannot write or read ") and "No space left on device" in r.stderr
+    assert not out.exists() and _hidden(tmp_path) == []

@@ -39,9 +39,9 @@ def one_line_errors(func: Callable) -> Callable:
             fail(str(exc))
         except FileNotFoundError as exc:
             fail(f"file not found: {exc.filename or exc}")
-        except OSError as exc:  # e.g. the disk filled up while writing
+        except OSError as exc:  # e.g. the disk filled up while writing the run folder
             where = f"{exc.filename}: " if exc.filename else ""
-            fail(f"cannot write or read {where}{exc.strerror or exc}", code=1)
+            fail(f"cannot write or read {where}{exc.strerror or exc}")
 
     return wrapper
 
