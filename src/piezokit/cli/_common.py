@@ -13,6 +13,7 @@ import numpy as np
 import typer
 from typer.exceptions import TyperException
 
+from piezokit._interrupt import catch_interrupts
 from piezokit.errors import PiezokitError
 
 
@@ -38,7 +39,7 @@ def _os_message(exc: OSError) -> str:
         return f"{name!s}: a part of the path is a file, not a folder" if name else what
     if isinstance(exc, PermissionError):
         return f"{name!s}: permission denied" if name else f"permission denied ({exc})"
-    return f"{name!s}: {what}" if name else f"input/output error ({exc})"
+    return f"cannot write or read {name!s}: {what}" if name else f"cannot write or read: {what}"
 
 
 def one_line_errors(func: Callable) -> Callable:
@@ -50,19 +51,25 @@ def one_line_errors(func: Callable) -> Callable:
     error (a bug): it prints ``error: internal error (TypeName: msg); rerun with
     PIEZOKIT_DEBUG=1 for the traceback`` and exits with code 1; with ``PIEZOKIT_DEBUG=1`` in
     the environment it propagates with its traceback. ``typer.Exit``/``Abort`` and click's
-    usage errors pass through (they exit 2 themselves), as do ``KeyboardInterrupt`` and
-    ``SystemExit``.
+    usage errors pass through (they exit 2 themselves), as does ``SystemExit``.
+
+    Ctrl-C prints ``interrupted`` on stderr and exits with 130 (128 + SIGINT), also when the
+    interrupt arrived where Python could only drop it (see :mod:`piezokit._interrupt`).
     """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
-            return func(*args, **kwargs)
+            with catch_interrupts():
+                return func(*args, **kwargs)
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            raise typer.Exit(130) from None
         except (typer.Exit, typer.Abort, TyperException):
             raise
         except PiezokitError as exc:
             fail(str(exc))
-        except OSError as exc:
+        except OSError as exc:  # missing/unreadable files, a disk that filled up while writing
             fail(_os_message(exc))
         except UnicodeDecodeError as exc:
             fail(f"not UTF-8 text (byte at offset {exc.start}); save the file as UTF-8")

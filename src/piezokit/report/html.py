@@ -36,10 +36,45 @@ class Report:
     sections: tuple[tuple[str, str], ...] = field(default=())  # (heading, paragraph text)
 
 
+def metric_table(title: str, metrics: dict, info: dict, note: str = "") -> Table:
+    """A report table of figures of merit: description, value, unit, and the key as in metrics.json.
+
+    Parameters
+    ----------
+    title : str
+        Table heading.
+    metrics : dict
+        Name → value, as written to metrics.json.
+    info : dict
+        Name → (description in words, unit); the unit is "" for pure numbers and labels.
+    note : str
+        Text under the table.
+
+    Returns
+    -------
+    Table
+
+    Raises
+    ------
+    ParameterError
+        A metric has no entry in ``info`` (every number a reader sees must say what it is).
+    """
+    from piezokit.errors import ParameterError
+
+    missing = [k for k in metrics if k not in info]
+    if missing:
+        raise ParameterError(f"metrics: no description and unit for {', '.join(missing)}")
+    rows = tuple((info[k][0], v, info[k][1], k) for k, v in metrics.items())
+    return Table(title, ("quantity", "value", "unit", "key in metrics.json"), rows, note)
+
+
 def _cell(v) -> str:
+    """A table cell: numbers right-aligned (4 significant digits), long texts left-aligned."""
     if isinstance(v, float):
-        return f"{v:.4g}"
-    return html.escape(str(v))
+        return f"<td>{v:.4g}</td>"
+    text = str(v)
+    cls = " class='text'" if isinstance(v, str) and len(text) > 40 else ""
+    return f"<td{cls}>{html.escape(text)}</td>"
 
 
 _CSS = """
@@ -49,7 +84,7 @@ h1{font-size:1.6em;border-bottom:2px solid #3b6ea8;padding-bottom:.3em}
 h2{font-size:1.2em;margin-top:1.6em;color:#3b6ea8}
 table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
 th,td{border:1px solid #ccc;padding:.3em .7em;text-align:right}
-th{background:#eef3f9} td:first-child,th:first-child{text-align:left}
+th{background:#eef3f9} td:first-child,th:first-child,td.text{text-align:left}
 figure{margin:1.2em 0} figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:.9em;color:#555} .note{font-size:.9em;color:#555}
 """
@@ -67,7 +102,7 @@ def write_html(report: Report, path: str | Path) -> Path:
         parts.extend(f"<th>{html.escape(h)}</th>" for h in t.header)
         parts.append("</tr>")
         for r in t.rows:
-            parts.append("<tr>" + "".join(f"<td>{_cell(c)}</td>" for c in r) + "</tr>")
+            parts.append("<tr>" + "".join(_cell(c) for c in r) + "</tr>")
         parts.append("</table>")
         if t.note:
             parts.append(f"<p class='note'>{html.escape(t.note)}</p>")

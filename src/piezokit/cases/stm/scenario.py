@@ -220,9 +220,26 @@ def simulate(sc: Scenario, *, duration: float | None = None) -> StmRun:
     res = d.build().simulate(ts + t_scan, seed=sc.sim.seed, log_every=sc.sim.log_every)
     win = res.time >= ts - 1e-12
     m = scan_metrics(res, win, traj, mdl)
-    m.update(trajectory=sc.trajectory, case=sc.case, steps=int(round((ts + t_scan) / sc.sim.dt)) + 1,
-             sim_wall_s=float(res.wall_time))
+    m.update(trajectory=sc.trajectory, case=sc.case, steps=int(round((ts + t_scan) / sc.sim.dt)) + 1)
     return StmRun(sc, mdl, traj, res, win, m)
+
+
+#: metrics.json key → (description, unit) shown in the report (eq 27, eq 28 of seed 000).
+METRICS = {
+    "mae_x_nm": ("mean absolute x tracking error over the scan (eq 27)", "nm"),
+    "mae_y_nm": ("mean absolute y tracking error over the scan (eq 27)", "nm"),
+    "mae_x_pct": ("mean absolute x tracking error over the scan", "% of x range"),
+    "mae_y_pct": ("mean absolute y tracking error over the scan", "% of y range"),
+    "sd_z_pA": ("standard deviation of the tunneling current (eq 28)", "pA"),
+    "in_band": ("share of the scan with the tunneling current within ±5 % of its set-point",
+                "fraction (0–1)"),
+    "max_dev_pct": ("largest deviation of the tunneling current from its set-point", "% of set-point"),
+    "mean_i_nA": ("mean tunneling current over the scan", "nA"),
+    "trajectory": ("scan trajectory", ""),
+    "case": ("control case (I, II, III of the paper)", ""),
+    "steps": ("simulated plant steps, settling included", ""),
+    "image_correlation": ("correlation of the recorded image with the true surface", ""),
+}
 
 
 def scan_metrics(res, win, traj, mdl: StmModel) -> dict:
@@ -283,6 +300,6 @@ def run(sc: Scenario, out_dir: Path) -> RunSummary:
         r.metrics["image_correlation"] = float(cmp.correlation)
     gwy = save_gwy(out_dir / "topography.gwy", imgs, title="Height")
     figs = R.run_figures(r, out_dir, imgs)
-    r.metrics["wall_s"] = time.perf_counter() - t0
+    timing = {"simulation_s": float(r.result.wall_time), "total_s": time.perf_counter() - t0}
     rep = R.run_report(r, figs)
-    return write_run_folder(out_dir, r.metrics, r.result, rep, extra_files=(gwy,))
+    return write_run_folder(out_dir, r.metrics, r.result, rep, extra_files=(gwy,), timing=timing)
