@@ -2,8 +2,8 @@
 
 Every operator here follows the engine contract of :mod:`piezokit.hysteresis`:
 ``step(fp, ip, state, u, dt) -> float`` advances ``state`` in place for the new input sample
-``u`` and returns the output. ``simulate_*`` loops call the same ``step`` so there is one
-implementation.
+``u`` and returns the output. ``simulate_*`` loops run the same update (inlined, see
+:func:`pi_simulate`) so there is one implementation.
 
 Packed layouts
 --------------
@@ -28,14 +28,13 @@ from numba import njit
 
 @njit(cache=True, inline="always")
 def _play(z, u, r):
-    """Play (backlash) operator update: z <- max(u - r, min(u + r, z))."""
-    lo = u - r
-    hi = u + r
-    if z < lo:
-        return lo
-    if z > hi:
-        return hi
-    return z
+    """Play (backlash) operator update: z <- max(u - r, min(u + r, z)).
+
+    Written as ``min(max(z, u - r), u + r)`` (equal for r >= 0): LLVM compiles it to two
+    branch-free min/max instructions, where an if-chain costs a mispredicted branch at every
+    reversal of the input.
+    """
+    return min(max(z, u - r), u + r)
 
 
 @njit(cache=True, inline="always")
@@ -51,9 +50,9 @@ def _dead_zone(z, s):
 
 
 # --------------------------------------------------------------------------- classical PI
-@njit(cache=True)
-def pi_step(fp, ip, state, u, dt):
-    """One sample of y = sum_j w_j F_{r_j}[u] (seed 001 eq 1)."""
+@njit(cache=True, inline="always")
+def _pi_update(fp, ip, state, u):
+    """The PI step itself, inlined into every loop that runs it (one implementation)."""
     n = ip[0]
     y = 0.0
     for j in range(n):
@@ -64,22 +63,44 @@ def pi_step(fp, ip, state, u, dt):
 
 
 @njit(cache=True)
+def pi_step(fp, ip, state, u, dt):
+    """One sample of y = sum_j w_j F_{r_j}[u] (seed 001 eq 1)."""
+    return _pi_update(fp, ip, state, u)
+
+
+@njit(cache=True)
 def pi_simulate(fp, ip, state, u, dt, out):
-    """Run :func:`pi_step` over ``u``; ``state`` is advanced in place."""
+    """Run the PI step over ``u``; ``state`` is advanced in place.
+
+    The step is inlined (a call per sample costs a quarter of the throughput) and runs on
+    private copies of the parameters and the memory, so LLVM knows that writing the memory
+    cannot change a threshold or a weight and keeps them in registers.
+    """
+    n = ip[0]
+    p = fp[:2 * n].copy()
+    z = state[:n].copy()
     for i in range(u.shape[0]):
-        out[i] = pi_step(fp, ip, state, u[i], dt)
+        out[i] = _pi_update(p, ip, z, u[i])
+    state[:n] = z
 
 
 @njit(cache=True)
 def play_matrix(thresholds, state, u, out):
-    """Play outputs F_{r_j}[u](t_i) for every sample and threshold: ``out[i, j]``."""
+    """Play outputs F_{r_j}[u](t_i) for every sample and threshold: ``out[i, j]``.
+
+    ``state`` (the play memory) is advanced in place, so consecutive chunks of a record can
+    be processed by consecutive calls.
+    """
     n = thresholds.shape[0]
+    r = thresholds.copy()
+    z = state[:n].copy()
     for i in range(u.shape[0]):
         ui = u[i]
         for j in range(n):
-            z = _play(state[j], ui, thresholds[j])
-            state[j] = z
-            out[i, j] = z
+            zj = _play(z[j], ui, r[j])
+            z[j] = zj
+            out[i, j] = zj
+    state[:n] = z
 
 
 # --------------------------------------------------------------------------- dead zones
@@ -98,7 +119,7 @@ def mpi_step(fp, ip, state, u, dt):
     """Modified PI: y = S[H[u]], plays then dead zones (seed 002 §3.1.2)."""
     n = ip[0]
     m = ip[1]
-    h = pi_step(fp, ip, state, u, dt)
+    h = _pi_update(fp, ip, state, u)
     return dead_zone_sum(fp, 2 * n, m, h)
 
 
@@ -108,7 +129,7 @@ def mpi_inverse_step(fp, ip, state, u, dt):
     n = ip[0]
     m = ip[1]
     z = dead_zone_sum(fp, 2 * n, m, u)
-    return pi_step(fp, ip, state, z, dt)
+    return _pi_update(fp, ip, state, z)
 
 
 @njit(cache=True)

@@ -20,11 +20,14 @@ from scipy.optimize import least_squares, lsq_linear
 from piezokit import _validate as V
 from piezokit.errors import DataError, IdentificationError
 from piezokit.hysteresis import _bouc_wen_kernel as _bw
+from piezokit.hysteresis import _play_kernel as _pk
 from piezokit.hysteresis.bouc_wen import BoucWenParams
 from piezokit.hysteresis.creep import CreepParams, LogCreepParams, lag_outputs
 from piezokit.hysteresis.modified_pi import MPIParams
-from piezokit.hysteresis.prandtl_ishlinskii import PIParams, play_outputs
-from piezokit.ident.hyst_common import FitResult, check_pair, check_skip, make_result
+from piezokit.hysteresis.prandtl_ishlinskii import PIParams
+from piezokit.ident import _fit_kernel as _fk
+from piezokit.ident.hyst_common import (GRAM_CHUNK, FitResult, bounded_quadratic, check_pair, check_skip,
+                                        levenberg_marquardt, make_result, play_gram)
 
 _EPS_W = 1e-9  # lower bound on the first play weight and the dead-zone slopes (invertibility)
 
@@ -48,6 +51,12 @@ def fit_pi(u, y, n: int = 15, thresholds=None, skip: int = 0, invertible: bool =
     every cumulative weight positive, so the inverse of seed 001 eq 2-3 exists; otherwise
     they are free.
 
+    The play outputs come from the compiled kernel in one pass, chunk by chunk, straight into
+    the centred Gram matrix (:func:`~piezokit.ident.hyst_common.play_gram`); the offset is
+    eliminated exactly (y_0 = ȳ − z̄ᵀw) and the n bounded weights are solved from the n × n
+    system (:func:`~piezokit.ident.hyst_common.bounded_quadratic`). P is never stored: memory
+    is O(N) for the record and its prediction, whatever N.
+
     Parameters
     ----------
     u, y : array_like, shape (N,)
@@ -64,7 +73,7 @@ def fit_pi(u, y, n: int = 15, thresholds=None, skip: int = 0, invertible: bool =
     Returns
     -------
     FitResult
-        ``model`` is a :class:`~piezokit.hysteresis.PIParams`.
+        ``model`` is a :class:`~piezokit.hysteresis.PIParams`; ``info["cost"]`` is ½Σe².
     """
     t0 = time.perf_counter()
     u, y = check_pair(u, y, (n if thresholds is None else len(thresholds)) + 1)
@@ -72,18 +81,35 @@ def fit_pi(u, y, n: int = 15, thresholds=None, skip: int = 0, invertible: bool =
     if r[0] != 0.0 and invertible:
         raise DataError("thresholds: the first threshold must be 0 for an invertible PI fit")
     skip = check_skip(skip, u.shape[0], r.shape[0] + 1)
-    P = play_outputs(r, u)
-    A = np.hstack([P, np.ones((u.shape[0], 1))])[skip:]
-    lb = np.full(A.shape[1], -np.inf)
-    if invertible:
-        lb[: r.shape[0]] = 0.0
-        lb[0] = _EPS_W
-    sol = lsq_linear(A, y[skip:], bounds=(lb, np.full(A.shape[1], np.inf)), method="bvls")
-    w, off = sol.x[:-1], sol.x[-1]
+    w, off, status = _pi_weights(r, u, y, skip, invertible)
     model = PIParams(r, w)
-    yp = P[skip:] @ w + off
+    yp = _pi_predict(model, u)[skip:] + off
     return make_result("pi", model, off, u[skip:], y[skip:], yp, time.perf_counter() - t0,
-                       {"status": int(sol.status), "cost": float(sol.cost)})
+                       {"status": status, "cost": _half_ss(yp - y[skip:])})
+
+
+def _pi_weights(r, u, y, skip: int, invertible: bool, chunk: int = GRAM_CHUNK):
+    """Bounded PI weights and offset from the chunked centred Gram matrix: (w, y_0, status)."""
+    acc = play_gram(r, u, y, skip, chunk)
+    lb = np.full(r.shape[0], -np.inf)
+    if invertible:
+        lb[:] = 0.0
+        lb[0] = _EPS_W
+    w, status = bounded_quadratic(acc.gram, acc.cross, lb, np.full(r.shape[0], np.inf))
+    return w, acc.mean_y - float(acc.mean_a @ w), status
+
+
+def _half_ss(e: np.ndarray) -> float:
+    """½Σe² (``np.sum``: a BLAS dot on a long vector may start threads, slow on a busy machine)."""
+    return 0.5 * float(np.sum(e * e))
+
+
+def _pi_predict(model: PIParams, u: np.ndarray) -> np.ndarray:
+    """PI output from zero memory (one kernel pass)."""
+    fp, ip = model.pack()
+    out = np.empty_like(u)
+    _pk.pi_simulate(fp, ip, np.zeros(model.n), u, 1.0, out)
+    return out
 
 
 def _mpi_dead_zone_thresholds(z: np.ndarray, m: int) -> np.ndarray:
@@ -95,31 +121,6 @@ def _mpi_dead_zone_thresholds(z: np.ndarray, m: int) -> np.ndarray:
     pos = zmax * np.arange(1, npos + 1) / (npos + 1)
     neg = zmin * np.arange(nneg, 0, -1) / (nneg + 1)
     return np.concatenate([neg, [0.0], pos])
-
-
-def _mpi_basis(z: np.ndarray, s: np.ndarray):
-    """Interval basis of S: S(z) = B0(z) + B(z) @ W, and the interval index of each z."""
-    i0 = int(np.flatnonzero(s == 0.0)[0])
-    lo_c = s[i0 - 1] if i0 > 0 else -np.inf
-    hi_c = s[i0 + 1] if i0 + 1 < s.shape[0] else np.inf
-    b0 = np.clip(z, lo_c, hi_c)
-    cols = []
-    for i in range(i0 + 1, s.shape[0]):           # positive side intervals [s_i, s_i+1]
-        top = s[i + 1] if i + 1 < s.shape[0] else np.inf
-        cols.append(np.clip(z, s[i], top) - s[i])
-    for i in range(i0 - 1, -1, -1):               # negative side intervals [s_i-1, s_i]
-        bot = s[i - 1] if i > 0 else -np.inf
-        cols.append(np.clip(z, bot, s[i]) - s[i])
-    B = np.stack(cols, axis=1) if cols else np.zeros((z.shape[0], 0))
-    slope_idx = np.full(z.shape[0], -1)          # -1: centre interval (slope 1)
-    k = 0
-    for i in range(i0 + 1, s.shape[0]):
-        slope_idx[z > s[i]] = k
-        k += 1
-    for i in range(i0 - 1, -1, -1):
-        slope_idx[z < s[i]] = k
-        k += 1
-    return b0, B, slope_idx
 
 
 def _slopes_to_dz_weights(s: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -143,11 +144,15 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
 
     1. a PI fit (:func:`fit_pi`) gives the play weights w_h with S = identity;
     2. m dead-zone thresholds are spread over the range of z = H[u], one at 0;
-    3. bounded nonlinear least squares (``scipy.optimize.least_squares``, ``trf``, analytic
-       Jacobian) minimises || S(P w_h) + y_0 - y ||² over w_h (w_1 >= 1e-9, w_j >= 0), the
-       outward cumulative dead-zone slopes W_i >= 1e-9 (centre slope fixed to 1, which
-       removes the scale ambiguity between H and S) and y_0. The bounds are exactly the
-       invertibility conditions, so ``result.model.inverse()`` always exists.
+    3. bounded nonlinear least squares minimises || S(P w_h) + y_0 - y ||² over w_h
+       (w_1 >= 1e-9, w_j >= 0), the outward cumulative dead-zone slopes W_i >= 1e-9 (centre
+       slope fixed to 1, which removes the scale ambiguity between H and S) and y_0. The
+       bounds are exactly the invertibility conditions, so ``result.model.inverse()`` always
+       exists. The solver is a bounded Levenberg-Marquardt on Gram matrices
+       (:func:`~piezokit.ident.hyst_common.levenberg_marquardt`): a compiled kernel computes
+       the plays, residuals and analytic Jacobian rows in one pass per iteration, folded
+       chunk by chunk into JᵀJ and Jᵀr, so an iteration costs O(N p²) and the N × p
+       Jacobian is neither stored nor factorised.
 
     A light smoothness penalty ties each dead-zone slope to its inner neighbour,
     ``smoothing · N · Δs² · Σ (W_i − W_{i−1})²`` (Δs the mean threshold spacing, N the samples).
@@ -184,16 +189,14 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
     skip = check_skip(skip, u.shape[0], n + m)
     pi = fit_pi(u, y, n=n, skip=skip, thresholds=thresholds)
     r = pi.model.thresholds
-    P = play_outputs(r, u)[skip:]
-    yy = y[skip:]
     if dz_thresholds is None:
-        s = _mpi_dead_zone_thresholds(P @ pi.model.weights, m)
+        s = _mpi_dead_zone_thresholds(pi.predicted - pi.offset, m)
     else:
         s = MPIParams(r, pi.model.weights, dz_thresholds, np.ones(m)).dz_thresholds
     nw = m - 1
     smoothing = V.nonnegative("smoothing", smoothing)
-    i0 = int(np.flatnonzero(s == 0.0)[0])
-    npos = s.shape[0] - 1 - i0
+    i0_dz = int(np.flatnonzero(s == 0.0)[0])
+    npos = s.shape[0] - 1 - i0_dz
     # difference operator on [1, W_pos outward] and [1, W_neg outward]: rows W_i - W_{i-1}
     Dm = np.zeros((nw, nw))
     c = np.zeros(nw)
@@ -205,33 +208,32 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
             else:
                 Dm[side_start + k, side_start + k - 1] = -1.0
     spacing = float(np.mean(np.diff(s))) if s.shape[0] > 1 else 1.0
-    lam = np.sqrt(smoothing * P.shape[0]) * spacing
+    lam = np.sqrt(smoothing * (u.shape[0] - skip)) * spacing
+    p = n + nw + 1
+    sw = slice(n, n + nw)
+    h_pen = np.zeros((p, p))
+    h_pen[sw, sw] = lam * lam * (Dm.T @ Dm)
 
-    def unpack(x):
-        return x[:n], x[n:n + nw], x[-1]
+    res = np.empty(u.shape[0])
 
-    def resid(x):
-        w, W, off = unpack(x)
-        b0, B, _ = _mpi_basis(P @ w, s)
-        return np.concatenate([b0 + B @ W + off - yy, lam * (Dm @ W + c)])
-
-    def jac(x):
-        w, W, off = unpack(x)
-        b0, B, idx = _mpi_basis(P @ w, s)
-        slope = np.where(idx < 0, 1.0, W[np.maximum(idx, 0)] if nw else 1.0)
-        data = np.hstack([slope[:, None] * P, B, np.ones((P.shape[0], 1))])
-        pen = np.hstack([np.zeros((nw, n)), lam * Dm, np.zeros((nw, 1))])
-        return np.vstack([data, pen])
+    def evaluate(x):
+        W = x[n:n + nw]
+        h, g = np.zeros((p, p)), np.zeros(p)
+        cost = _fk.mpi_gram(r, x[:n], s, i0_dz, W, x[-1], u, y, skip, h, g, res)
+        pen = lam * (Dm @ W + c)
+        g[sw] += lam * (Dm.T @ pen)
+        return cost + 0.5 * float(pen @ pen), h + h_pen, g
 
     x0 = np.concatenate([pi.model.weights, np.ones(nw), [pi.offset]])
     lb = np.concatenate([[_EPS_W], np.zeros(n - 1), np.full(nw, _EPS_W), [-np.inf]])
-    x0 = np.maximum(x0, lb)
-    sol = least_squares(resid, x0, jac=jac, bounds=(lb, np.inf), method="trf", x_scale="jac")
-    w, W, off = unpack(sol.x)
+    sol = levenberg_marquardt(evaluate, np.maximum(x0, lb), lb, None)
+    w, W, off = sol.x[:n], sol.x[n:n + nw], sol.x[-1]
     model = MPIParams(r, w, s, _slopes_to_dz_weights(s, W))
-    yp = resid(sol.x)[:yy.shape[0]] + yy
+    evaluate(sol.x)
+    yy = y[skip:]
+    yp = res[skip:] + yy
     return make_result("mpi", model, off, u[skip:], yy, yp, time.perf_counter() - t0,
-                       {"status": int(sol.status), "nfev": int(sol.nfev), "cost": float(sol.cost),
+                       {"status": sol.status, "nfev": sol.nfev, "cost": sol.cost,
                         "max_dz_weight": float(np.abs(model.dz_weights).max())})
 
 
