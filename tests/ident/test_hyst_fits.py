@@ -173,11 +173,8 @@ def test_bad_time_is_named():
         fit_pi(np.r_[np.arange(20.0), np.inf], np.arange(21.0))
 
 
-def test_mpi_fit_on_closed_loops_only_keeps_dead_zone_weights_bounded():
-    """A record of closed loops (virgin curve skipped) leaves some dead-zone slopes free: the
-    smoothness penalty keeps them near their neighbours instead of running to ±1e3."""
+def _closed_loops_record():
     from piezokit import hysteresis as H
-    from piezokit.ident.hysteresis import fit_mpi
 
     t = np.linspace(0, 3, 2400)
     v = 100 * 0.5 * (1 - np.cos(2 * np.pi * t))
@@ -185,9 +182,34 @@ def test_mpi_fit_on_closed_loops_only_keeps_dead_zone_weights_bounded():
                        weights=np.array([0.5, 0.1, 0.08, 0.05, 0.03, 0.02, 0.01, 0.01]),
                        dz_thresholds=np.array([-10.0, 0.0, 10.0, 30.0]),
                        dz_weights=np.array([0.9, 1.0, 0.2, -0.3]))
-    y = H.simulate_mpi(true, v).output + 0.01 * np.random.default_rng(1).standard_normal(t.size)
+    return v, H.simulate_mpi(true, v).output + 0.01 * np.random.default_rng(1).standard_normal(t.size)
+
+
+def test_mpi_fit_on_closed_loops_only_keeps_dead_zone_weights_bounded():
+    """A record of closed loops (virgin curve skipped) leaves some dead-zone slopes weakly
+    determined. Round 1's TRF solver let two neighbouring slopes run to ±1e3 without the
+    smoothness penalty; the Gram-matrix LM does not wander there (and reaches a lower
+    cost), and with the penalty the weights stay O(1) at no cost in fit quality."""
+    v, y = _closed_loops_record()
     free = fit_mpi(v, y, n=16, m=16, skip=800, smoothing=0.0)
     fit = fit_mpi(v, y, n=16, m=16, skip=800)
-    assert free.info["max_dz_weight"] > 100          # what the penalty prevents
+    assert free.info["max_dz_weight"] < 10
     assert fit.info["max_dz_weight"] < 10
-    assert fit.rms <= 1.05 * free.rms                # at no cost in fit quality
+    assert fit.rms <= 1.05 * free.rms
+    assert fit.rms <= 1.6 * 0.01                     # round 1 reached 1.94 sigma
+
+
+def test_mpi_smoothing_decides_the_slopes_the_data_leave_free():
+    """z = H[u] never reaches the dead zone at 200 nor the one at -10: their slopes have no
+    data. Without the penalty they stay where the solver started (1); with it each equals its
+    inner neighbour (dead-zone weight 0), and the visited slopes do not change."""
+    v, y = _closed_loops_record()
+    dz = [-10.0, 0.0, 10.0, 30.0, 200.0]
+    free = fit_mpi(v, y, n=16, skip=800, smoothing=0.0, dz_thresholds=dz)
+    fit = fit_mpi(v, y, n=16, skip=800, dz_thresholds=dz)
+    slopes_free = 1.0 + np.cumsum(free.model.dz_weights[2:])
+    slopes = 1.0 + np.cumsum(fit.model.dz_weights[2:])
+    assert slopes_free[-1] == 1.0 and abs(slopes_free[-2] - 1.0) > 0.1
+    assert slopes[-1] == pytest.approx(slopes[-2], abs=1e-9)
+    assert fit.model.dz_weights[0] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(slopes[:2], slopes_free[:2], atol=0.01)

@@ -15,8 +15,12 @@ Step III (eq 8): LM on (k, b, c, g) starting from step II and g = [1, 0, 0].
 Refinement (``refine=True``, not in the paper): step III restarted from a few points along the
 "asymmetry split" between S and G, keeping the best eq 8 cost (see :func:`fit_rdpi_inverse`).
 
-LM is ``scipy.optimize.least_squares(method="lm")`` (MINPACK) with a finite-difference
-Jacobian; every residual evaluation is one pass of the numba kernel.
+LM is :func:`piezokit.ident.hyst_common.levenberg_marquardt` (Marquardt-scaled, MINPACK's
+stopping rules) on Gram matrices: every evaluation is one pass of a compiled kernel that runs
+the model and propagates the exact derivatives of û with respect to (k, b, c, g) through the
+play memory, folding each sample into JᵀJ and Jᵀr (``piezokit.ident._fit_kernel``). Until
+round 2 it was MINPACK's LM with a finite-difference Jacobian: the same minima, 10-20× the
+time.
 """
 
 from __future__ import annotations
@@ -24,13 +28,13 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from piezokit import _validate as V
 from piezokit.hysteresis import _play_kernel as _k
 from piezokit.hysteresis.prandtl_ishlinskii import play_outputs
 from piezokit.hysteresis.rate_dependent_pi import RDPIInverseParams, seed004_thresholds
-from piezokit.ident.hyst_common import FitResult, check_pair, check_skip, make_result
+from piezokit.ident import _fit_kernel as _fk
+from piezokit.ident.hyst_common import FitResult, check_pair, check_skip, levenberg_marquardt, make_result
 
 # Restart points of the refinement, as fractions f of the monotonicity bound c_1 / (2 max|y|)
 # of S's quadratic coefficient (both signs: the split can lie on either side of step II).
@@ -47,8 +51,45 @@ def _simulate(r, k, b, c, g, y, dt, out):
     return out
 
 
+class _Step:
+    """One LM step of the identification: which of (k, b, c, g) are free, on which record."""
+
+    def __init__(self, r, y, u, dt, skip, n, m, q, free_k: bool, free_g: bool):
+        self.r, self.y, self.u, self.dt, self.skip = r, y, u, dt, skip
+        self.n, self.m, self.q = n, m, q
+        self.free_k, self.free_g = free_k, free_g
+        qq = q if free_g else 1
+        cols = list(range(n, 2 * n + m))
+        if free_k:
+            cols = list(range(n)) + cols
+        if free_g:
+            cols += list(range(2 * n + m, 2 * n + m + qq))
+        self.cols = np.array(cols, dtype=np.int64)
+        self.res = np.empty_like(y)
+
+    def split(self, x):
+        n, m = self.n, self.m
+        k = x[:n] if self.free_k else np.zeros(n)
+        i = n if self.free_k else 0
+        b, c = x[i:i + n], x[i + n:i + n + m]
+        g = x[i + n + m:] if self.free_g else np.ones(1)
+        return k, b, c, g
+
+    def evaluate(self, x):
+        p = self.cols.shape[0]
+        h, g = np.zeros((p, p)), np.zeros(p)
+        k, b, c, gg = self.split(x)
+        with np.errstate(over="ignore", invalid="ignore"):   # trial points far off may overflow
+            cost = _fk.rdpi_inverse_gram(self.r, k, b, c, gg, self.y, self.dt, self.u, self.skip,
+                                         self.cols, h, g, self.res)
+        return cost, h, g
+
+    def solve(self, x0):
+        return levenberg_marquardt(self.evaluate, x0)
+
+
 def _rms(cost: float, n_samples: int) -> float:
-    """RMS residual from ``least_squares``' cost = ½ Σ e²."""
+    """RMS residual from the LM cost = ½ Σ e²."""
     return float(np.sqrt(2.0 * cost / n_samples))
 
 
@@ -128,8 +169,7 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
     n1, n2 = y1.shape[0] - s1, y2.shape[0] - s2
     y_max = max(np.abs(y1).max(), np.abs(y2).max())
     r = seed004_thresholds(n, y_max) if thresholds is None else np.asarray(thresholds, dtype=np.float64)
-    out1, out2 = np.empty_like(y1), np.empty_like(y2)
-    zero_k, one_g = np.zeros(n), np.array([1.0])
+    zero_k = np.zeros(n)
     steps, step_rms = [], {}
 
     # Step I: w_h from linear LS with S = identity, then LM on (w_h, c) - eq 6.
@@ -137,32 +177,26 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
     c0 = np.zeros(m)
     c0[0] = 1.0
 
-    def res1(x):
-        return _simulate(r, zero_k, x[:n], x[n:], one_g, y1, dt1, out1)[s1:] - u1[s1:]
-
-    sol = least_squares(res1, np.concatenate([w0, c0]), method="lm", x_scale="jac")
+    sol = _Step(r, y1, u1, dt1, s1, n, m, q, free_k=False, free_g=False).solve(np.concatenate([w0, c0]))
     steps.append(float(sol.cost))
     step_rms["I"] = _rms(sol.cost, n1)
     b, c = sol.x[:n], sol.x[n:]
 
     # Step II: LM on (k, b, c) on the wide-band record - eq 7.
-    def res2(x):
-        return _simulate(r, x[:n], x[n:2 * n], x[2 * n:], one_g, y2, dt2, out2)[s2:] - u2[s2:]
-
-    sol = least_squares(res2, np.concatenate([zero_k, b, c]), method="lm", x_scale="jac")
+    step2 = _Step(r, y2, u2, dt2, s2, n, m, q, free_k=True, free_g=False)
+    sol = step2.solve(np.concatenate([zero_k, b, c]))
     steps.append(float(sol.cost))
     step_rms["II"] = _rms(sol.cost, n2)
     k, b, c = sol.x[:n], sol.x[n:2 * n], sol.x[2 * n:]
-    x_ii = res2(sol.x) + u2[s2:]          # step II model output (G = identity)
+    step2.evaluate(sol.x)
+    x_ii = step2.res[s2:] + u2[s2:]       # step II model output (G = identity)
 
     # Step III: LM on (k, b, c, g) with g starting at [1, 0, 0] - eq 8.
     g0 = np.zeros(q)
     g0[0] = 1.0
 
-    def res3(x):
-        return _simulate(r, x[:n], x[n:2 * n], x[2 * n:2 * n + m], x[2 * n + m:], y2, dt2, out2)[s2:] - u2[s2:]
-
-    sol = least_squares(res3, np.concatenate([k, b, c, g0]), method="lm", x_scale="jac")
+    step3 = _Step(r, y2, u2, dt2, s2, n, m, q, free_k=True, free_g=True)
+    sol = step3.solve(np.concatenate([k, b, c, g0]))
     steps.append(float(sol.cost))
     step_rms["III"] = _rms(sol.cost, n2)
     best, chosen, restarts = sol, "III", {}
@@ -180,7 +214,7 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
             gs[1] = -delta / (slope * c[0] ** 2)
             if not np.isfinite(gs[1]):       # c_1 = 0 or a flat step II: no split to move
                 break
-            trial = least_squares(res3, np.concatenate([k, b, cs, gs]), method="lm", x_scale="jac")
+            trial = step3.solve(np.concatenate([k, b, cs, gs]))
             restarts[f] = _rms(trial.cost, n2)
             if trial.cost < best.cost:
                 best, chosen = trial, "refine"
@@ -189,7 +223,7 @@ def fit_rdpi_inverse(u1, y1, dt1: float, u2, y2, dt2: float, n: int = 10, m: int
 
     x = best.x
     model = RDPIInverseParams(r, x[:n], x[n:2 * n], x[2 * n:2 * n + m], x[2 * n + m:])
-    up = res3(x) + u2[s2:]
+    up = _simulate(r, x[:n], x[n:2 * n], x[2 * n:2 * n + m], x[2 * n + m:], y2, dt2, np.empty_like(y2))[s2:]
     return make_result("rdpi_inverse", model, 0.0, y2[s2:], u2[s2:], up, time.perf_counter() - t0,
                        {"steps": steps, "step_rms": step_rms, "restarts": restarts, "chosen": chosen,
                         "nfev": int(best.nfev), "status": int(best.status)})

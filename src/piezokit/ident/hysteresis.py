@@ -237,12 +237,6 @@ def fit_mpi(u, y, n: int = 16, m: int = 16, skip: int = 0, thresholds=None, dz_t
                         "max_dz_weight": float(np.abs(model.dz_weights).max())})
 
 
-def _bouc_wen_sim(theta, v, out):
-    fp = np.array([theta[0], 0.5 * (theta[1] + theta[2]), 0.5 * (theta[1] - theta[2]), theta[3]])
-    _bw.simulate_kernel(fp, v, 0.0, out)
-    return out + theta[4]
-
-
 def fit_bouc_wen(v, y, skip: int = 0, starts: int = 3) -> FitResult:
     """Fit the Bouc-Wen model of seed 000 eq 2 by nonlinear least squares.
 
@@ -250,10 +244,13 @@ def fit_bouc_wen(v, y, skip: int = 0, starts: int = 3) -> FitResult:
     does with MATLAB's nonlinear curve fitting on a 40 V, 10 Hz sine. The search runs in
     (Γ, Φ + Ψ, Φ - Ψ, G_h, y_0) with 1e-6/ptp(v) <= Φ + Ψ <= 1e4/ptp(v) (the lower bound is
     the condition for a bounded state; above the upper one the state saturates within 1e-4 of
-    the input range, a switch rather than a loop)
-    (``scipy.optimize.least_squares``, ``trf``, finite-difference Jacobian). Initial values:
-    G_h from a straight-line fit, the bound Γ/(Φ+Ψ) from the loop's half-width, and
-    ``starts`` saturation rates (Φ+Ψ)·ptp(v) in {5, 50, 500, ...}; the best cost wins.
+    the input range, a switch rather than a loop). The solver is the bounded
+    Levenberg-Marquardt of :func:`~piezokit.ident.hyst_common.levenberg_marquardt` with the
+    exact Jacobian: a compiled kernel runs the model's closed-form step and propagates its
+    derivatives through the state (zero crossings included), folding each sample into JᵀJ.
+    Initial values: G_h from a straight-line fit, the bound Γ/(Φ+Ψ) from the loop's
+    half-width, and ``starts`` saturation rates (Φ+Ψ)·ptp(v) in {5, 50, 500, ...}; the best
+    cost wins.
 
     Parameters
     ----------
@@ -278,30 +275,34 @@ def fit_bouc_wen(v, y, skip: int = 0, starts: int = 3) -> FitResult:
     A = np.stack([v, np.ones_like(v)], axis=1)[skip:]
     (g0, off0), *_ = np.linalg.lstsq(A, y[skip:], rcond=None)
     half_width = max(0.5 * np.ptp(g0 * v[skip:] + off0 - y[skip:]), 1e-12 * (1 + abs(g0) * span))
-    out = np.empty_like(v)
-    yy = y[skip:]
+    res = np.empty_like(v)
 
-    def resid(theta):
-        return _bouc_wen_sim(theta, v, out)[skip:] - yy
+    def evaluate(theta):
+        h, g = np.zeros((5, 5)), np.zeros(5)
+        with np.errstate(over="ignore", invalid="ignore"):  # trial steps far off may overflow
+            cost = _fk.bouc_wen_gram(theta, v, y, skip, h, g, res)
+        return cost, h, g
 
     # Φ + Ψ is kept below 1e4/ptp(v): a state saturating within 1e-4 of the input range is a
     # switch, not a hysteresis loop.
     lb = np.array([-np.inf, 1e-6 / span, -np.inf, 1e-12, -np.inf])
     ub = np.array([np.inf, 1e4 / span, np.inf, np.inf, np.inf])
-    best = None
+    best, nfev = None, 0
     for k in range(starts):
         srate = 5.0 * 10.0 ** k / span
         th0 = np.array([half_width * srate, srate, 0.8 * srate, g0, off0])
-        with np.errstate(over="ignore", invalid="ignore"):  # trial steps far off may overflow
-            sol = least_squares(resid, th0, bounds=(lb, ub), method="trf", x_scale="jac")
+        sol = levenberg_marquardt(evaluate, th0, lb, ub)
+        nfev += sol.nfev
         if best is None or sol.cost < best.cost:
             best = sol
     th = best.x
     model = BoucWenParams(gamma=float(th[0]), phi=float(0.5 * (th[1] + th[2])),
                           psi=float(0.5 * (th[1] - th[2])), gain=float(th[3]))
-    yp = resid(th) + yy
+    evaluate(th)
+    yy = y[skip:]
+    yp = res[skip:] + yy
     return make_result("bouc_wen", model, th[4], v[skip:], yy, yp, time.perf_counter() - t0,
-                       {"status": int(best.status), "nfev": int(best.nfev), "cost": float(best.cost)})
+                       {"status": best.status, "nfev": best.nfev, "nfev_total": nfev, "cost": best.cost})
 
 
 def fit_creep(t, u, y, time_constants=None, n_tau: int = 6) -> FitResult:
