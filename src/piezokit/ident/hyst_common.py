@@ -1,9 +1,10 @@
 """Typed fit result, data checks and solvers shared by the hysteresis identification routines.
 
-Solvers: :func:`play_gram` accumulates the play regressor's centred Gram matrix (:class:`Gram`)
-in the compiled kernel, chunk by chunk (linear fits never hold the N × n regressor); :func:`bounded_quadratic` solves
-bounded least squares from a Gram matrix; :func:`levenberg_marquardt` is a bounded LM whose
-iterations only see JᵀJ and Jᵀr, accumulated by compiled residual/Jacobian kernels.
+Solvers: :func:`play_gram` accumulates the play regressor's centred Gram matrix
+(:class:`Gram`) in the compiled kernel, chunk by chunk (linear fits never hold the N × n
+regressor); :func:`bounded_quadratic` solves bounded least squares from a Gram matrix;
+:func:`levenberg_marquardt` is a bounded LM whose iterations only see JᵀJ and Jᵀr,
+accumulated by the compiled residual/Jacobian kernels of :mod:`piezokit.ident._fit_kernel`.
 """
 
 from __future__ import annotations
@@ -131,6 +132,22 @@ def play_gram(thresholds, u: np.ndarray, y: np.ndarray, skip: int = 0, chunk: in
     (:func:`piezokit.ident._fit_kernel.play_gram`), in calls of ``chunk`` samples that carry
     the play memory from one to the next: the N × n regressor is never stored, memory is
     O(n²) whatever N. The first ``skip`` samples advance the memory only.
+
+    Parameters
+    ----------
+    thresholds : array_like, shape (n,)
+        Play thresholds r_j (input units).
+    u, y : ndarray, shape (N,)
+        Input and target samples (float64, finite).
+    skip : int
+        Leading samples left out of the sums.
+    chunk : int
+        Samples per kernel call.
+
+    Returns
+    -------
+    Gram
+        Centred sums over the samples ``skip..N-1``.
     """
 
     r = np.ascontiguousarray(thresholds, dtype=np.float64)
@@ -179,8 +196,23 @@ def bounded_quadratic(gram: np.ndarray, cross: np.ndarray, lb: np.ndarray, ub: n
     Solved as the small bounded least-squares problem ||M x' − t||² on a square-root factor
     of G (Cholesky, see :func:`_sqrt_factor`) in the column-scaled variables x' = D x: the
     unconstrained solution when it is within the bounds, otherwise
-    ``scipy.optimize.lsq_linear`` (BVLS, an exact active-set method). Returns ``(x, status)``
-    (3 unconstrained, else lsq_linear's status).
+    ``scipy.optimize.lsq_linear`` (BVLS, an exact active-set method).
+
+    Parameters
+    ----------
+    gram : ndarray, shape (p, p)
+        G = AᵀA (symmetric, positive semi-definite).
+    cross : ndarray, shape (p,)
+        c = Aᵀy.
+    lb, ub : ndarray, shape (p,)
+        Bounds (``-inf``/``inf`` for none).
+
+    Returns
+    -------
+    x : ndarray, shape (p,)
+        The minimiser.
+    status : int
+        3 when the unconstrained solution is within the bounds, else ``lsq_linear``'s status.
     """
     m, t, d = _sqrt_factor(gram, cross)
     if m.shape[0] == m.shape[1]:
@@ -219,6 +251,28 @@ def levenberg_marquardt(evaluate, x0, lb=None, ub=None, ftol: float = 1e-10, xto
     is below ``xtol`` relatively (3), when every column's cosine with the residual, on the
     free variables, is below ``gtol`` (1), or after ``max_nfev`` evaluations (0). A
     non-finite cost at a trial point (a simulation that overflowed far off) rejects the step.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(x) -> (cost, H, g)`` as above.
+    x0 : array_like, shape (p,)
+        Initial point (clipped into the bounds).
+    lb, ub : array_like, shape (p,), optional
+        Bounds; none by default.
+    ftol, xtol, gtol : float
+        Stopping tolerances (relative cost reduction, relative scaled step, cosine).
+    max_nfev : int
+        Maximum number of evaluations.
+
+    Returns
+    -------
+    LMResult
+
+    Raises
+    ------
+    IdentificationError
+        When the cost at ``x0`` is not finite.
     """
     x = np.asarray(x0, dtype=np.float64).copy()
     p = x.shape[0]

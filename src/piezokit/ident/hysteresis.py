@@ -15,11 +15,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.optimize import least_squares, lsq_linear
+from scipy.optimize import lsq_linear
 
 from piezokit import _validate as V
 from piezokit.errors import DataError, IdentificationError
-from piezokit.hysteresis import _bouc_wen_kernel as _bw
 from piezokit.hysteresis import _play_kernel as _pk
 from piezokit.hysteresis.bouc_wen import BoucWenParams
 from piezokit.hysteresis.creep import CreepParams, LogCreepParams, lag_outputs
