@@ -19,6 +19,7 @@ from scipy.optimize import lsq_linear
 
 from piezokit import _validate as V
 from piezokit.errors import DataError, IdentificationError
+from piezokit.hysteresis import _checks
 from piezokit.hysteresis import _play_kernel as _pk
 from piezokit.hysteresis.bouc_wen import BoucWenParams
 from piezokit.hysteresis.creep import CreepParams, LogCreepParams, lag_outputs
@@ -75,8 +76,10 @@ def fit_pi(u, y, n: int = 15, thresholds=None, skip: int = 0, invertible: bool =
         ``model`` is a :class:`~piezokit.hysteresis.PIParams`; ``info["cost"]`` is ½Σe².
     """
     t0 = time.perf_counter()
+    if thresholds is not None:
+        thresholds = _checks.thresholds("thresholds", thresholds, first_zero=False)
     u, y = check_pair(u, y, (n if thresholds is None else len(thresholds)) + 1)
-    r = spread_thresholds(u, n) if thresholds is None else np.asarray(thresholds, dtype=np.float64)
+    r = spread_thresholds(u, n) if thresholds is None else thresholds
     if r[0] != 0.0 and invertible:
         raise DataError("thresholds: the first threshold must be 0 for an invertible PI fit")
     skip = check_skip(skip, u.shape[0], r.shape[0] + 1)
