@@ -3,7 +3,8 @@
 Run:  .venv/bin/python bench/hysteresis.py [--repeat 5] [--skip-5m]
 
 Every figure is the median of ``--repeat`` runs, the variants interleaved (one run of each per
-round), with its baseline in the same run and the accuracy beside the time:
+round), in process CPU time by default (``--clock wall`` for wall time), with its baseline in
+the same run and the accuracy beside the time:
 
 * PI kernel, 15 plays, 1e6 samples: ``simulate_pi`` against a minimal numba loop (below)
   and, on 50 000 samples, a per-sample numpy loop; max |difference| of the outputs.
@@ -122,19 +123,25 @@ def rdpi_records(n=N_FIT, seed=4, sigma=0.1, dt=5e-5):
 
 # --------------------------------------------------------------------------- runner
 def timed(f):
-    t0 = time.perf_counter()
+    """(wall time, process CPU time, result) of ``f()``."""
+    t0, c0 = time.perf_counter(), time.process_time()
     out = f()
-    return time.perf_counter() - t0, out
+    return time.perf_counter() - t0, time.process_time() - c0, out
 
 
-def interleaved(cases: dict, repeat: int) -> dict:
-    """Median wall time of each case over ``repeat`` rounds, one run of every case per round."""
+def interleaved(cases: dict, repeat: int, clock: str = "cpu") -> dict:
+    """Median time of each case over ``repeat`` rounds, one run of every case per round.
+
+    ``clock="cpu"``: process CPU time (what the machine's other jobs do not inflate, on a
+    shared 2-core machine the wall time can be 3× it); ``"wall"``: wall time. Returns
+    ``{case: (median, min, max, last result)}``.
+    """
     times = {k: [] for k in cases}
     last = {}
     for _ in range(repeat):
         for k, f in cases.items():
-            dt, last[k] = timed(f)
-            times[k].append(dt)
+            wall, cpu, last[k] = timed(f)
+            times[k].append(cpu if clock == "cpu" else wall)
     return {k: (float(np.median(v)), float(min(v)), float(max(v)), last[k]) for k, v in times.items()}
 
 
@@ -142,7 +149,7 @@ def peak_memory_pi_5m(n=5_000_000) -> tuple[float, float, float]:
     u, y = pi_record(n, seed=5)
     tracemalloc.start()
     base = tracemalloc.get_traced_memory()[0]
-    dt, fit = timed(lambda: fit_pi(u, y, n=15))
+    dt, _, fit = timed(lambda: fit_pi(u, y, n=15))
     peak = tracemalloc.get_traced_memory()[1] - base
     tracemalloc.stop()
     return dt, peak / 2 ** 20, fit.rms_pct
@@ -152,6 +159,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--skip-5m", action="store_true", help="leave out the 5-million-sample PI fit")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu", help="time measured (default: process CPU)")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
 
@@ -167,11 +175,12 @@ def main() -> None:
         "piezokit": lambda: simulate_pi(p, u).output,
         "minimal": lambda: minimal_pi_loop(p.thresholds, p.weights, np.zeros(n_ops), u, out_min),
         "numpy": lambda: ref.pi_numpy_loop(p.thresholds, p.weights, u[:n_np]),
-    }, args.repeat)
+    }, args.repeat, args.clock)
     err = float(np.max(np.abs(k["piezokit"][3] - out_min)))
     err_np = float(np.max(np.abs(k["numpy"][3] - k["piezokit"][3][:n_np])))
     rate = {name: (n_np if name == "numpy" else n_samples) * n_ops / k[name][0] for name in k}
-    print(f"PI kernel, {n_ops} plays, {n_samples:.0e} samples (median of {args.repeat}, interleaved)")
+    print(f"PI kernel, {n_ops} plays, {n_samples:.0e} samples ({args.clock} time, median of {args.repeat}, "
+          "interleaved)")
     print(f"  piezokit simulate_pi     {rate['piezokit'] / 1e9:6.3f} G updates/s")
     print(f"  minimal numba loop       {rate['minimal'] / 1e9:6.3f} G updates/s   "
           f"ratio {rate['piezokit'] / rate['minimal']:.2f}   max|diff| {err:.1e}")
@@ -195,11 +204,11 @@ def main() -> None:
         "mpi": lambda: fit_mpi(um, ym, n=16, m=16),
         "bouc_wen": lambda: fit_bouc_wen(vb, yb),
         "rdpi": lambda: fit_rdpi_inverse(*rd, thresholds=r_rd),
-    }, args.repeat)
+    }, args.repeat, args.clock)
     fp, dense = f["pi"][3], f["pi_dense"][3]
     dw = float(np.max(np.abs(fp.model.weights - dense.x[:-1])))
     dw_ref = float(np.max(np.abs(f["pi_gram_ref"][3][:-1] - dense.x[:-1])))
-    print(f"\nFits, {N_FIT} samples (median [min-max] of {args.repeat}, interleaved)")
+    print(f"\nFits, {N_FIT} samples ({args.clock} time, median [min-max] of {args.repeat}, interleaved)")
 
     def line(name, key, extra):
         med, lo, hi, _ = f[key]
@@ -217,7 +226,7 @@ def main() -> None:
 
     if not args.skip_5m:
         dt, peak, rms = peak_memory_pi_5m()
-        print(f"\nPI fit, 5e6 samples, n = 15: {dt:.2f} s, peak traced memory {peak:.0f} MiB beyond the "
+        print(f"\nPI fit, 5e6 samples, n = 15: {dt:.2f} s wall, peak traced memory {peak:.0f} MiB beyond the "
               f"record (a 5e6 x 15 float64 matrix is 572 MiB), rms {rms:.4f} %")
 
 

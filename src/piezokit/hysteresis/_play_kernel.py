@@ -51,15 +51,27 @@ def _dead_zone(z, s):
 
 # --------------------------------------------------------------------------- classical PI
 @njit(cache=True, inline="always")
-def _pi_update(fp, ip, state, u):
-    """The PI step itself, inlined into every loop that runs it (one implementation)."""
-    n = ip[0]
+def _pi_core(r, ro, w, wo, n, z, u):
+    """The PI step itself: plays ``z`` advanced to the input ``u``, then Σ w_j z_j in order.
+
+    Thresholds at ``r[ro:ro+n]``, weights at ``w[wo:wo+n]`` (offsets, not slices: a slice costs
+    a reference-count update). The plays are updated first, in a loop with no dependence
+    between iterations (LLVM vectorises it), then summed in index order, so every caller gets
+    the same bits. Inlined into every loop that runs it: one implementation.
+    """
+    for j in range(n):
+        z[j] = _play(z[j], u, r[ro + j])
     y = 0.0
     for j in range(n):
-        z = _play(state[j], u, fp[j])
-        state[j] = z
-        y += fp[n + j] * z
+        y += w[wo + j] * z[j]
     return y
+
+
+@njit(cache=True, inline="always")
+def _pi_update(fp, ip, state, u):
+    """PI step on the packed layout ``fp = [r, w]``."""
+    n = ip[0]
+    return _pi_core(fp, 0, fp, n, n, state, u)
 
 
 @njit(cache=True)
@@ -73,14 +85,16 @@ def pi_simulate(fp, ip, state, u, dt, out):
     """Run the PI step over ``u``; ``state`` is advanced in place.
 
     The step is inlined (a call per sample costs a quarter of the throughput) and runs on
-    private copies of the parameters and the memory, so LLVM knows that writing the memory
-    cannot change a threshold or a weight and keeps them in registers.
+    private copies of the thresholds, the weights and the memory, so LLVM knows that writing
+    the memory cannot change a threshold or a weight and keeps them out of the store-reload
+    chain.
     """
     n = ip[0]
-    p = fp[:2 * n].copy()
+    r = fp[:n].copy()
+    w = fp[n:2 * n].copy()
     z = state[:n].copy()
     for i in range(u.shape[0]):
-        out[i] = _pi_update(p, ip, z, u[i])
+        out[i] = _pi_core(r, 0, w, 0, n, z, u[i])
     state[:n] = z
 
 
