@@ -238,7 +238,7 @@ class LMResult:
 
 
 def levenberg_marquardt(evaluate, x0, lb=None, ub=None, ftol: float = 1e-10, xtol: float = 1e-10,
-                        gtol: float = 1e-10, max_nfev: int = 400) -> LMResult:
+                        gtol: float = 1e-10, max_nfev: int = 1000) -> LMResult:
     """Bounded Levenberg-Marquardt on Gram matrices: min ½||r(x)||² over lb <= x <= ub.
 
     ``evaluate(x) -> (cost, H, g)`` returns ½||r||², H = JᵀJ and g = Jᵀr, so a residual

@@ -293,10 +293,15 @@ def fit_bouc_wen(v, y, skip: int = 0, starts: int = 3) -> FitResult:
     for k in range(starts):
         srate = 5.0 * 10.0 ** k / span
         th0 = np.array([half_width * srate, srate, 0.8 * srate, g0, off0])
-        sol = levenberg_marquardt(evaluate, th0, lb, ub)
+        try:
+            sol = levenberg_marquardt(evaluate, th0, lb, ub)
+        except IdentificationError:          # this start's state overflows: try the others
+            continue
         nfev += sol.nfev
         if best is None or sol.cost < best.cost:
             best = sol
+    if best is None:
+        raise IdentificationError(f"Bouc-Wen fit: the model overflows at all {starts} initial points")
     th = best.x
     model = BoucWenParams(gamma=float(th[0]), phi=float(0.5 * (th[1] + th[2])),
                           psi=float(0.5 * (th[1] - th[2])), gain=float(th[3]))
