@@ -34,8 +34,11 @@ method = "tustin"
 """, "--out", str(out), "--report", str(png))
     assert res.exit_code == 0, res.output
     d = json.loads(out.read_text())
-    assert d["order"] == 2 and d["sample_rate"] == 5000.0
-    assert d["gamma"] == pytest.approx(1.43, rel=0.02)
+    assert d["order_written"] == 2 and d["sample_rate"] == 5000.0
+    assert d["synthesis"]["order"] == 6 and d["synthesis"]["gamma"] == pytest.approx(1.43, rel=0.02)
+    # the headline γ is the reduced controller's, not the full-order one
+    assert d["gamma_written"] > d["synthesis"]["gamma"] and d["reduced"]["order"] == 2
+    assert d["closed_loop_stable"] is True
     A = np.array(d["discrete"]["A"])
     assert A.shape == (2, 2) and np.max(np.abs(np.linalg.eigvals(A))) < 1
     assert np.array(d["continuous"]["B"]).shape == (2, 1)
@@ -54,7 +57,8 @@ w2 = 0.1
 """)
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
-    assert d["stable"] and d["sample_rate"] is None and d["order"] == 2
+    assert d["closed_loop_stable"] and d["sample_rate"] is None and d["order_written"] == 2
+    assert d["discrete"] is None and d["unstable_loops"] == []
 
 
 @pytest.mark.parametrize("body,msg", [

@@ -18,10 +18,12 @@ def test_example_design_file(path, tmp_path):
     r = CliRunner().invoke(app, ["design", str(path), "--out", str(out)])
     assert r.exit_code == 0, r.output
     d = json.loads(out.read_text())
-    assert d["stable"] and np.isfinite(d["gamma"]) and d["gamma"] > 0
+    assert d["closed_loop_stable"] and d["unstable_loops"] == []
+    assert d["gamma_written"] is not None and d["gamma_written"] > 0
     if d.get("sample_rate"):
         a = np.array(d["discrete"]["A"], dtype=float)
-        assert a.shape == (d["order"], d["order"])
+        assert a.shape == (d["order_written"], d["order_written"])
+        assert d["discrete"]["loop_stable"] is True
 
 
 def test_examples_exist():

@@ -65,6 +65,23 @@ def _as_ss(sys, name: str) -> control.StateSpace:
                          f"got {type(sys).__name__}")
 
 
+def _is_zero(sys) -> bool:
+    """True when every Markov parameter D, CB, CAB, ... (up to A^(n-1)) is zero."""
+    a, b, c, d = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+    if np.any(d != 0):
+        return False
+    n = a.shape[0] if a.size else 0
+    scale_a = max(np.linalg.norm(a, 2), 1e-300) if n else 1.0
+    v = b.reshape(n, -1) if n else np.zeros((0, d.shape[1]))
+    cb = c.reshape(-1, n) if n else np.zeros((d.shape[0], 0))
+    ref = max(np.linalg.norm(cb, 2) * np.linalg.norm(v, 2), 1e-300)
+    for k in range(n):
+        if np.linalg.norm(cb @ v, 2) > 1e-12 * ref * scale_a ** k:
+            return False
+        v = a @ v
+    return True
+
+
 def _plain(sys, inputs, outputs) -> control.StateSpace:
     """Strip an interconnection down to a plain StateSpace with signal names."""
     return control.ss(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), np.asarray(sys.D),
@@ -131,6 +148,9 @@ def mixed_sensitivity(G, w1=None, w2=None, w3=None) -> HinfProblem:
     """
     g = _as_ss(G, "G")
     p, m = g.noutputs, g.ninputs
+    if _is_zero(g):
+        raise ParameterError("G: the plant is zero (its transfer matrix is 0 at every "
+                             "frequency); there is nothing to control")
     if w1 is None and w2 is None and w3 is None:
         raise ParameterError("w1, w2, w3: give at least one weight")
 
