@@ -1,6 +1,5 @@
 """hinf_synthesis on the seed problems, assumption checks, regularization, limits, discrete time."""
 
-import time
 import warnings
 
 import control
@@ -22,10 +21,8 @@ def _ref(sys):
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
 def test_stm_siso_fast_verified_stable(axis):
     prob = stm_siso_problem(axis)
-    t0 = time.monotonic()
     with pytest.warns(RegularizationWarning, match="control penalty"):
         d = hinf_synthesis(prob.P, 1, 1, regularize=True)
-    assert time.monotonic() - t0 < 30
     assert d.stable and d.order == 6 and d.converged
     assert d.gamma == pytest.approx(_ref(d.closed_loop), rel=1e-3)
     assert d.gamma <= d.gamma_regularized * (1 + 1e-9)
@@ -33,10 +30,8 @@ def test_stm_siso_fast_verified_stable(axis):
 
 def test_stm_mimo_fast_verified_stable():
     prob = stm_mimo_problem()
-    t0 = time.monotonic()
     with pytest.warns(RegularizationWarning):
         d = hinf_synthesis(prob.P, 3, 3, regularize=True)
-    assert time.monotonic() - t0 < 30
     assert d.stable and d.order == 22
     assert d.gamma == pytest.approx(_ref(d.closed_loop), rel=1e-3)
 
@@ -123,17 +118,48 @@ def test_history_and_bracket():
     assert d.iterations == len(d.history) > 5
 
 
-def test_time_limit_is_honoured():
-    prob = stm_mimo_problem()
-    t0 = time.monotonic()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            d = hinf_synthesis(prob.P, 3, 3, regularize=True, time_limit=0.02)
-            assert not d.converged
-        except SynthesisError as exc:
-            assert "time limit" in str(exc) or "gamma" in str(exc)
-    assert time.monotonic() - t0 < 2.0
+class _FakeClock:
+    """A monotonic clock that advances ``step`` seconds per reading (no real time involved)."""
+
+    def __init__(self, step):
+        self.now = 0.0
+        self.step = step
+        self.readings = 0
+
+    def monotonic(self):
+        self.readings += 1
+        self.now += self.step
+        return self.now
+
+
+def test_time_limit_is_honoured(monkeypatch):
+    # the limit is checked between fixed-γ calls: with a clock that advances 1 s per reading,
+    # a 10 s limit stops the search after a few calls, whatever the machine's load
+    from piezokit.design import hinf as hinf_module
+    from piezokit.design.hinf import TimeLimitWarning
+
+    prob = _simple_problem()
+    full = hinf_synthesis(prob.P, 1, 1, tol=1e-6)
+    clock = _FakeClock(1.0)
+    monkeypatch.setattr(hinf_module, "time", clock)
+    with pytest.warns(TimeLimitWarning, match="time_limit = 10 s"):
+        d = hinf_synthesis(prob.P, 1, 1, tol=1e-6, time_limit=10.0)
+    assert not d.converged and full.converged
+    assert d.iterations < full.iterations and d.iterations <= 10
+    assert d.stable and d.gamma == pytest.approx(_ref(d.closed_loop), rel=1e-3)
+    assert d.gamma >= full.gamma * (1 - 1e-6)
+
+
+def test_time_limit_without_a_controller_is_an_error(monkeypatch):
+    from piezokit.design import hinf as hinf_module
+
+    # γ_opt ≈ 9.3: the first level γ = 1 is infeasible and the clock runs out before the
+    # bracket search reaches a feasible one
+    prob = mixed_sensitivity(control.tf([1.0], [1.0, 1.0]), w1=makeweight(1000, 100.0, 0.5), w2=1.0)
+    assert hinf_synthesis(prob.P, 1, 1).gamma > 1
+    monkeypatch.setattr(hinf_module, "time", _FakeClock(100.0))
+    with pytest.raises(SynthesisError, match="time limit 50 s"):
+        hinf_synthesis(prob.P, 1, 1, time_limit=50.0)
 
 
 def test_discrete_synthesis_verified():

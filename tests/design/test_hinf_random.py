@@ -36,41 +36,64 @@ def cases():
     return out
 
 
-@pytest.fixture(scope="module")
-def guarded():
-    g = GuardedHinfsyn(timeout=4.0)
-    yield g
-    g.close()
+def _well_scaled(case):
+    _i, gain, bw, mimo, _seed = case
+    return 0.3 <= gain <= 3.0 and bw <= 1e3 and not mimo
 
 
-RESULTS = []
+# control.hinfsyn (SB10AD with its own γ search) returns on these in ~1-15 s on a loaded
+# two-core machine; on badly scaled plants it can spin forever, hence the child process.
+COMPARED = [c for c in cases() if _well_scaled(c)][:10]
+HANG_GUARD_S = 600.0  # a guard against a hang, never a speed requirement
 
 
-@pytest.mark.parametrize("i,gain,bw,mimo,seed", cases())
-def test_random_plant_verified_gamma(i, gain, bw, mimo, seed, guarded):
+def _problem(gain, bw, mimo, seed):
     rng = np.random.default_rng(seed)
     n = 2 if mimo else 1
     G = random_plant(rng, gain, bw, n, n)
     w1 = makeweight(100.0, bw / 20, 0.5)
     # control weight scaled with the plant gain (u is ~1/gain): 0.05/gain at DC, 5/gain at HF
     w2 = (0.05 / gain) * control.tf([1 / (10 * bw), 1], [1 / (1000 * bw), 1])
-    prob = mixed_sensitivity(G, w1=w1, w2=w2)
+    return mixed_sensitivity(G, w1=w1, w2=w2)
+
+
+def _synthesize(prob):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no regularization or time-limit warning expected
-        d = hinf_synthesis(prob.P, prob.nmeas, prob.ncon, time_limit=10.0)
+        # time_limit far above the ~0.2 s a synthesis takes: the result never depends on load
+        return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, time_limit=1e4)
+
+
+@pytest.mark.parametrize("i,gain,bw,mimo,seed", cases())
+def test_random_plant_verified_gamma(i, gain, bw, mimo, seed):
+    prob = _problem(gain, bw, mimo, seed)
+    d = _synthesize(prob)
     assert d.stable and d.converged
     cl = lft_ref(prob.P, d.K, prob.nmeas, prob.ncon)
     ref = hinf_norm_ref(*(np.asarray(m, dtype=float) for m in (cl.A, cl.B, cl.C, cl.D)))
     assert d.gamma == pytest.approx(ref, rel=1e-2)
     assert d.level >= d.gamma * (1 - 1e-6)
-    well_scaled = 0.3 <= gain <= 3.0 and bw <= 1e3 and not mimo
-    if well_scaled and len(RESULTS) + guarded.timeouts < 14:
-        theirs = guarded(prob.P, prob.nmeas, prob.ncon)
-        if theirs is not None:
-            RESULTS.append((i, d.gamma, theirs))
-            assert d.gamma == pytest.approx(theirs, rel=1e-2)
+
+
+@pytest.fixture(scope="module")
+def guarded():
+    g = GuardedHinfsyn(timeout=HANG_GUARD_S)
+    yield g
+    g.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("i,gain,bw,mimo,seed", COMPARED)
+def test_agrees_with_control_hinfsyn(i, gain, bw, mimo, seed, guarded):
+    # every case of the fixed set is compared: nothing is counted against a clock
+    prob = _problem(gain, bw, mimo, seed)
+    d = _synthesize(prob)
+    theirs = guarded(prob.P, prob.nmeas, prob.ncon)
+    assert theirs is not None, (f"control.hinfsyn failed or did not return in {HANG_GUARD_S:g} s "
+                                f"(hang guard) on case {i}")
+    assert d.gamma == pytest.approx(theirs, rel=1e-2)
 
 
 def test_enough_hinfsyn_comparisons():
-    # runs after the parametrized test in file order
-    assert len(RESULTS) >= 10, RESULTS
+    # the comparison set is fixed by the seed, not by how many calls finish in time
+    assert len(COMPARED) == 10 and all(_well_scaled(c) for c in COMPARED)

@@ -1,6 +1,3 @@
-import os
-import time
-
 import numpy as np
 import pytest
 
@@ -121,18 +118,20 @@ def test_compare_images_levelling_options():
     assert compare_images(truth, truth).correlation == pytest.approx(1.0)
 
 
-@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="timing needs the compiled kernel")
-def test_binning_a_million_samples_is_fast():
+def test_binning_a_million_samples_matches_histogram2d():
+    # correctness at scale; the speed of binning belongs in bench/, not in a wall-clock assert
     n = 1_000_000
     x = rng.uniform(0, 1e-6, n)
     y = rng.uniform(0, 1e-6, n)
     z = rng.normal(size=n)
     g = Grid(nx=256, ny=256, xreal=1e-6, yreal=1e-6)
-    reconstruct(x[:10], y[:10], z[:10], g, fill="none")  # compile / load from cache
-    t0 = time.perf_counter()
     img = reconstruct(x, y, z, g, fill="none")
-    assert time.perf_counter() - t0 < 1.0  # ~10 ms measured; generous for a shared machine
+    rng_xy = [[0.0, 1e-6], [0.0, 1e-6]]
+    counts, _, _ = np.histogram2d(y, x, bins=(256, 256), range=rng_xy)
+    sums, _, _ = np.histogram2d(y, x, bins=(256, 256), range=rng_xy, weights=z)
+    np.testing.assert_array_equal(img.counts, counts)
     assert img.counts.sum() == n
+    np.testing.assert_allclose(img.data, sums / counts, rtol=1e-9, atol=1e-12)
 
 
 def test_render_png_files(tmp_path):
