@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from piezokit import _validate as V
-from piezokit.errors import DataError
+from piezokit.errors import DataError, IdentificationError
 from piezokit.hysteresis.metrics import error_metrics, hysteresis_ratio
 
 
@@ -56,10 +56,12 @@ class FitResult:
         return float(np.sqrt(np.mean(e * e)))
 
     def to_dict(self) -> dict:
-        """JSON-ready summary: ``model``, ``rms_pct``, ``max_pct``, ``hysteresis_pct``, ``params``."""
+        """JSON-ready summary: ``model``, ``rms_pct``, ``max_pct``, ``hysteresis_pct``, ``params``,
+        ``converged`` (the solver's verified status, None when the solver reports none)."""
         params = self.model.to_dict()
         params["offset"] = self.offset
-        return {"model": self.kind, "rms_pct": self.rms_pct, "max_pct": self.max_pct,
+        return {"model": self.kind, "converged": self.info.get("converged"),
+                "rms_pct": self.rms_pct, "max_pct": self.max_pct,
                 "hysteresis_pct": self.hysteresis_pct, "rms": self.rms, "elapsed_s": self.elapsed,
                 "n_samples": int(self.measured.shape[0]), "params": params}
 
@@ -84,7 +86,20 @@ def check_skip(skip: int, n: int, n_params: int) -> int:
 
 
 def make_result(kind, model, offset, u, y, yp, elapsed, info=None, loop=True) -> FitResult:
+    """The :class:`FitResult` of a finished solver run, with its verdict verified.
+
+    Non-finite predictions or offset raise :class:`IdentificationError`. ``info["converged"]``
+    is the solver's own verdict (scipy ``status > 0``: a convergence test was met, not the
+    evaluation limit nor a failure) and holds only for finite results.
+    """
+    info = dict(info or {})
+    if not (np.all(np.isfinite(yp)) and np.isfinite(offset)):
+        raise IdentificationError(f"{kind} fit: the solver returned non-finite predictions "
+                                  f"(status {info.get('status')}); the data do not determine "
+                                  "the model")
+    if "status" in info:
+        info["converged"] = bool(int(info["status"]) > 0)
     rms_pct, max_pct = error_metrics(y, yp)
     h = 100.0 * hysteresis_ratio(u, y) if loop else float("nan")
     return FitResult(kind=kind, model=model, offset=float(offset), input=u, measured=y, predicted=yp,
-                     rms_pct=rms_pct, max_pct=max_pct, hysteresis_pct=h, elapsed=elapsed, info=info or {})
+                     rms_pct=rms_pct, max_pct=max_pct, hysteresis_pct=h, elapsed=elapsed, info=info)

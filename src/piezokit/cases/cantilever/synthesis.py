@@ -32,6 +32,7 @@ from piezokit.design import (check_discrete_loop, discretize, hinf_synthesis, in
                              reduce_design, step_metrics)
 from piezokit.design.hinf import RegularizationWarning
 from piezokit.design.plants import cantilever_weights
+from piezokit.design.verify import plant_loop_stable
 from piezokit.dynamics import lti
 
 #: Reduced orders of §V-C.
@@ -69,7 +70,8 @@ def design_axis(G, w_e: float, axis: str, fs: float) -> dict:
     chk = check_discrete_loop(G, kd, fs)
     L = control.ss(G) * red.K
     T = control.feedback(L, 1)
-    sm = step_metrics(T, t_final=0.3) if red.stable else None
+    # step metrics only of a loop verified stable: T itself (G identified, K reduced)
+    sm = step_metrics(T, t_final=0.3) if plant_loop_stable(G, red.K) else None
     return {"full": full, "reduced": red, "K": red.K, "Kd": kd, "check": chk, "T": T,
             "nominal_step": sm, "weights": ws, "problem": prob}
 

@@ -43,7 +43,12 @@ def scenario_name(trajectory: str, case: str) -> str:
     return f"stm-{trajectory}-{SCENARIO[case]}"
 
 
-def _why(traj: str, case: str, key: str, ours: float, paper: float) -> str:
+def _gamma_spread(ds) -> float:
+    """Largest relative difference |γ/γ_paper − 1| of the verified designs (computed)."""
+    return max(abs(r["gamma"] / r["paper_gamma"] - 1.0) for r in ds.summary())
+
+
+def _why(traj: str, case: str, key: str, ours: float, paper: float, gamma_spread: float) -> str:
     """The reason found for a difference of more than a factor 2 (empty otherwise)."""
     r = ours / paper if paper else float("inf")
     if 0.5 <= r <= 2.0:
@@ -57,8 +62,9 @@ def _why(traj: str, case: str, key: str, ours: float, paper: float) -> str:
                 "by the SISO z loop; the paper's larger values suggest stronger coupling "
                 "excitation (e.g. the eq 5 lead-lag reading, see the readings table)")
     if key.startswith("mae"):
-        return ("lower: our loops track with ≈2 nm lag error (verified H∞ designs, γ within 12 % of "
-                "the paper's); the paper's figures give no controller matrices to compare")
+        return (f"lower: our loops track with {ours:.2g} nm lag error (verified H∞ designs, γ "
+                f"within {100 * gamma_spread:.0f} % of the paper's); the paper's figures give no "
+                "controller matrices to compare")
     return "see the readings table"
 
 
@@ -143,7 +149,9 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
                    "mae_y_pct": m["mae_y_pct"], "sd_z_pA": m["sd_z_pA"], "in_band": m["in_band"],
                    "max_dev_pct": m["max_dev_pct"],
                    "paper_mae_x_nm": px, "paper_mae_y_nm": py, "paper_sd_z_pA": pz}
-            notes = {k: _why(traj, case, k, row[k], row[f"paper_{k}"]) for k in ("mae_x_nm", "mae_y_nm", "sd_z_pA")}
+            spread = _gamma_spread(designs(sc.plant.coupling, sc.plant.frequency_unit))
+            notes = {k: _why(traj, case, k, row[k], row[f"paper_{k}"], spread)
+                     for k in ("mae_x_nm", "mae_y_nm", "sd_z_pA")}
             row["notes"] = {k: v for k, v in notes.items() if v}
             rows.append(row)
             f = f"fig_{traj}_case{case}.png"
