@@ -37,6 +37,7 @@ def test_procedure_does_not_import_the_plant():
         assert not any(m and m.endswith("afm.plant") for m in mods), name
 
 
+@pytest.mark.slow
 def test_bench_exposes_only_specifications():
     b = make_bench(1)
     public = {a for a in Bench.__slots__ if not a.startswith("_")}
@@ -80,6 +81,7 @@ def test_virtual_scanner_measures_like_the_paper():
 
 # -- the case end to end ---------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_identified_model_comes_from_the_records(run):
     _, result, q = run
     assert q["model verification RMS error (Fig. 5)"]["ours"] < 2.0          # % of the input range
@@ -90,6 +92,7 @@ def test_identified_model_comes_from_the_records(run):
     assert q["step III RMS residual (eq 8)"]["ours"] <= q["step II RMS residual (eq 7)"]["ours"] + 1e-9
 
 
+@pytest.mark.slow
 def test_feedforward_reduces_tracking_error(run):
     """The identified direct inverse cuts the RMS tracking error at least 4x vs open loop (6-8x
     measured), on eq 10, eq 11 and beyond the band; PIINV + PID is better still."""
@@ -102,6 +105,7 @@ def test_feedforward_reduces_tracking_error(run):
     assert q["tracking eq10 PIINV: 95th pct |e|"]["ours"] < 2.0               # the paper's bound
 
 
+@pytest.mark.slow
 def test_image_correlates_with_the_grating(run):
     out, _, q = run
     corr = {s: q[f"image {P.LABELS[s]}: correlation with grating"]["ours"] for s in P.STRATEGIES}
@@ -115,6 +119,7 @@ def test_image_correlates_with_the_grating(run):
     assert (out / "fig09_images.png").exists() and (out / "report.html").exists()
 
 
+@pytest.mark.slow
 def test_json_has_every_reported_quantity(run):
     out, result, q = run
     assert json.loads((out / "results.json").read_text(encoding="utf-8"))["quantities"] == result["quantities"]

@@ -88,6 +88,7 @@ def test_measurements_are_quantized_and_noisy():
 
 # ------------------------------------------------------------------ the plant matches the paper
 
+@pytest.mark.slow
 def test_plant_characterization_matches_the_paper(run):
     assert q(run, "V_Y→Y hysteresis") == pytest.approx(17.0, abs=1.5)
     assert q(run, "V_Z→Z hysteresis") == pytest.approx(16.67, abs=1.5)
@@ -103,6 +104,7 @@ def test_plant_characterization_matches_the_paper(run):
     assert q(run, "compliance c_Z") == pytest.approx(5.0, rel=0.05)
 
 
+@pytest.mark.slow
 def test_creep_over_600_s():
     b = make_bench(seed=7)
     ff = P.Feedforward(_identity_inverse(1 / 0.5), _identity_inverse(1 / 1.5))
@@ -119,6 +121,7 @@ def _identity_inverse(gain):
 
 # ------------------------------------------------------------------ the procedure's results
 
+@pytest.mark.slow
 def test_pi_models_recover_the_measured_loops(run):
     fits = run[0]["2"].data["fits"]
     assert fits["z"].rms_pct < 1.0          # Z is symmetric: the PI model fits it
@@ -126,6 +129,7 @@ def test_pi_models_recover_the_measured_loops(run):
     assert fits["y"].model.n == fits["z"].model.n == 15
 
 
+@pytest.mark.slow
 def test_inverse_removes_z_hysteresis_and_halves_y(run):
     z = q(run, "Z_RH→Z residual hysteresis")
     y = q(run, "Y_RH→Y residual hysteresis")
@@ -134,6 +138,7 @@ def test_inverse_removes_z_hysteresis_and_halves_y(run):
     assert y > 2 * z                        # the asymmetry survives a symmetric model
 
 
+@pytest.mark.slow
 def test_second_order_identification_and_shaper(run):
     s3 = run[0]["3"]
     fit = s3.data["fit2"]
@@ -145,6 +150,7 @@ def test_second_order_identification_and_shaper(run):
     assert m0.max() > 3.0 and m4.max() < 1.3
 
 
+@pytest.mark.slow
 def test_identified_model_predicts_new_measurements(run):
     """G_Y = α·D_YY predicts a repeated 20 µm step on a fresh bench closely, and a 12 µm step
     (another point of the residual hysteresis) within the identified uncertainty W_Ye."""
@@ -167,6 +173,7 @@ def test_identified_model_predicts_new_measurements(run):
             assert np.sqrt(np.mean(shape**2)) < 0.05
 
 
+@pytest.mark.slow
 def test_quadrilateral_encloses_the_loops(run):
     s4 = run[0]["4"]
     qy = s4.data["quad"]["y"]
@@ -176,6 +183,7 @@ def test_quadrilateral_encloses_the_loops(run):
     assert 0 < s4.data["quad"]["z"].w_e < qy.w_e
 
 
+@pytest.mark.slow
 def test_reduced_discrete_controllers_are_stable(run):
     s5 = run[0]["5"]
     for axis, order in (("y", 2), ("z", 4)):
@@ -187,6 +195,7 @@ def test_reduced_discrete_controllers_are_stable(run):
         assert r["Kd"].dt == pytest.approx(2e-4)
 
 
+@pytest.mark.slow
 def test_closed_loop_on_the_bench(run):
     assert q(run, "Y_R steps ±20 µm: max overshoot") < 2.0
     assert q(run, "Z_R steps ±60 µm: max overshoot") < 2.0
@@ -198,6 +207,7 @@ def test_closed_loop_on_the_bench(run):
     assert q(run, "max |Y/Y_R|") < 0.5
 
 
+@pytest.mark.slow
 def test_feedback_is_what_rejects_the_forces(run):
     """Same references without the feedback controllers: the force stays in the output."""
     steps = run[0]
@@ -211,6 +221,7 @@ def test_feedback_is_what_rejects_the_forces(run):
     assert abs(fo["y"]["final"]) < 1.0
 
 
+@pytest.mark.slow
 def test_report_and_json(run, tmp_path, monkeypatch):
     monkeypatch.setattr(R, "run", lambda **kw: (run[0], list(run[1].values())))
     out = R.reproduce(tmp_path, as_json=True)

@@ -40,6 +40,7 @@ def test_procedure_cannot_read_plant_internals():
         b.run_loop(lambda w: w.add(sim.Delay(4e-5, "d")), 1e-4)
 
 
+@pytest.mark.slow
 def test_identified_resonances_match_measured_frf(case):
     steps, _ = case
     d = steps["presliding"].data
@@ -55,6 +56,7 @@ def test_identified_resonances_match_measured_frf(case):
     assert abs(first - 2061.0) / 2061.0 < 0.08   # the bristle mode softens with amplitude
 
 
+@pytest.mark.slow
 def test_hinf_design_is_robust(case):
     _, q = case
     assert q["robust stability ‖W_I T‖∞ (< 1: robust)"].ours < 1.0
@@ -64,6 +66,7 @@ def test_hinf_design_is_robust(case):
     assert q["Fig 12 H∞ step 1 µm: static error"].ours < 2.0
 
 
+@pytest.mark.slow
 def test_stepping_reaches_1_mm(case):
     steps, q = case
     res = steps["stepping"].data["runs"][1000.0]
@@ -74,6 +77,7 @@ def test_stepping_reaches_1_mm(case):
     assert abs(x[-1] - 1000.0) < 0.5
 
 
+@pytest.mark.slow
 def test_scanning_after_switch_reaches_encoder_resolution(case):
     _, q = case
     assert q["Fig 26 resolution with scanning (mixed, RMS error after switch)"].ours < 5.0
@@ -81,12 +85,14 @@ def test_scanning_after_switch_reaches_encoder_resolution(case):
             > 5 * q["Fig 26 resolution with scanning (mixed, RMS error after switch)"].ours)
 
 
+@pytest.mark.slow
 def test_internal_model_switch_has_smaller_transient(case):
     _, q = case
     assert (q["Fig 25 vibration (I) at the switch, with internal model"].ours
             < q["vibration (I) without internal model (K starts cold)"].ours)
 
 
+@pytest.mark.slow
 def test_json_has_every_quantity(tmp_path, case):
     import json
 

@@ -18,6 +18,7 @@ def _run(name, duration, **scan):
     return S.simulate(sc, duration=duration).metrics
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("traj", ["raster", "lissajous"])
 def test_mimo_keeps_the_current_in_band_and_beats_siso(traj):
     m1 = _run(f"stm-{traj}-siso-nocoupling", 0.25)
@@ -52,6 +53,7 @@ def test_topographic_image_correlates_with_the_surface(tmp_path):
     assert h.units_z == "m" and h.xreal == pytest.approx(1e-6) and h.yreal == pytest.approx(6 * 2e-6 / 5)
 
 
+@pytest.mark.slow
 def test_reproduce_shortened_writes_report_and_json(tmp_path):
     res = RP.reproduce(tmp_path, as_json=True, scan_duration=0.05)
     assert len(res["runs"]) == 9
