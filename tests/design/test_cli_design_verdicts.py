@@ -221,6 +221,11 @@ G1 = 'plant = {num = [1.0], den = [1.0, 1.0]}\n'
     (BASE + G1 + W12 + '[discretize]\nsample_rate = 100\nmethod = "tustin"\nrate = 3\n',
      "[discretize]: unknown keys ['rate']"),
     (BASE + G1 + W12 + '[discretize]\nsample_rate = nan\n', "[discretize] sample_rate"),
+    (BASE + G1 + W12 + '[discretize]\nsample_rate = -5\n',
+     "[discretize] sample_rate: expected a positive number"),
+    (BASE + G1 + W12 + '[discretize]\nsample_rate = 100\nmethod = "foh"\n', "[discretize] method"),
+    (BASE + G1 + W12 + '[discretize]\nmethod = "zoh"\n', "[discretize] sample_rate: required"),
+    (BASE + G1 + W12 + '[synthesis]\ntol = nan\n', "[synthesis] tol: expected a finite number"),
     (BASE + G1 + W12 + 'axis = "x"\n', "[problem]: unknown keys ['axis']"),
     ('[problem]\nkind = "state_space"\nA = [[0.5]]\nB = [[1.0, 1.0]]\nC = [[1.0], [1.0]]\n'
      'D = [[0.0, 1.0], [1.0, 0.0]]\ndt = 0.1\n[discretize]\nsample_rate = 10\n',

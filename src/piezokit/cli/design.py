@@ -219,8 +219,6 @@ def _sampled(cfg: dict, problem, K, out: dict, unstable: list) -> None:
     from piezokit.errors import ParameterError
 
     dc = cfg["discretize"]
-    if "sample_rate" not in dc:
-        raise ParameterError("[discretize] sample_rate: required (Hz)")
     if out["dt"]:
         raise ParameterError(f"[discretize]: the problem is already discrete-time "
                              f"(dt = {out['dt']:g} s); remove this table")
@@ -255,6 +253,59 @@ def _sampled(cfg: dict, problem, K, out: dict, unstable: list) -> None:
         unstable.append(f"{what} ({detail})")
 
 
+def _check_discretize(cfg: dict) -> None:
+    """``[discretize]`` values, checked before the synthesis (which can take seconds)."""
+    from piezokit import _validate as V
+    from piezokit.errors import ParameterError
+
+    if "discretize" not in cfg:
+        return
+    dc = cfg["discretize"]
+    if "sample_rate" not in dc:
+        raise ParameterError("[discretize] sample_rate: required (Hz)")
+    V.positive("[discretize] sample_rate", dc["sample_rate"])
+    if dc.get("method", "tustin") not in ("tustin", "zoh"):
+        raise ParameterError(f"[discretize] method: expected 'tustin' or 'zoh', got {dc['method']!r}")
+    if dc.get("prewarp") is not None:
+        V.positive("[discretize] prewarp", dc["prewarp"])
+
+
+def _continuous(problem, design, K, out: dict, unstable: list) -> None:
+    """Close the written controller on P (and on the SISO plant) and state the verdict."""
+    from piezokit.design.verify import check_loop, plant_loop_stable
+
+    loop = check_loop(problem.P, K, problem.nmeas, problem.ncon)
+    out["gamma_written"] = _finite_or_none(loop.gamma)
+    out["order_written"] = int(K.nstates)
+    out["closed_loop_stable"] = loop.stable
+    plant_ok = None
+    if problem.plant is not None and problem.plant.ninputs == 1 and not design.dt:
+        plant_ok = plant_loop_stable(problem.plant, K)
+    out["plant_loop_stable"] = plant_ok
+    gam = "inf" if out["gamma_written"] is None else f"{out['gamma_written']:.4g}"
+    reduced = " (reduced)" if K is not design.K else ""
+    out["summary"].append(f"gamma = {gam} (verified closed-loop norm of the written controller), "
+                          f"order {K.nstates}{reduced}")
+    if "reduced" in out and "note" in out["reduced"]:
+        out["summary"].append(f"reduce: {out['reduced']['note']}")
+    what = "continuous closed loop" if not design.dt else f"closed loop at dt = {design.dt:g} s"
+    key = "max Re λ" if not design.dt else "spectral radius"
+    ok = loop.stable and plant_ok is not False
+    detail = f"{key} = {loop.stability_measure:.6g}"
+    if plant_ok is False:
+        detail += ", plant loop unstable"
+    out["summary"].append(f"{what}: {'stable' if ok else 'UNSTABLE'} ({detail})")
+    if not ok:
+        unstable.append(f"{what} ({detail})")
+    if design.dt:
+        out["discrete"] = {**_mats(K), "dt": design.dt, "loop_stable": loop.stable,
+                           "spectral_radius": loop.stability_measure,
+                           "gamma": out["gamma_written"]}
+        out["sample_rate"] = 1.0 / design.dt
+    if out["gamma_written"] is not None and out["gamma_written"] > 1:
+        out["warnings"].append(f"γ = {out['gamma_written']:.4g} > 1: the weights are not met")
+
+
 def run_design(cfg: dict) -> DesignRun:
     """Synthesize, optionally reduce and discretize, then verify the loops of what is written.
 
@@ -272,9 +323,9 @@ def run_design(cfg: dict) -> DesignRun:
         ``synthesis`` (the full-order design).
     """
     from piezokit.design.hinf import hinf_synthesis
-    from piezokit.design.verify import check_loop, plant_loop_stable
 
     check_tables(cfg)
+    _check_discretize(cfg)
     problem = build_problem(cfg)
     syn = cfg.get("synthesis", {})
     with _section("[synthesis]"):
@@ -283,42 +334,12 @@ def run_design(cfg: dict) -> DesignRun:
                                 time_limit=syn.get("time_limit", 20.0))
     out: dict = {"problem": problem.description, "dt": design.dt, "summary": [], "warnings": []}
     K = _reduce(cfg, design, out)
-    loop = check_loop(problem.P, K, problem.nmeas, problem.ncon)
-    out["gamma_written"] = _finite_or_none(loop.gamma)
-    out["order_written"] = int(K.nstates)
-    out["closed_loop_stable"] = loop.stable
-    plant_ok = None
-    if problem.plant is not None and problem.plant.ninputs == 1 and not design.dt:
-        plant_ok = plant_loop_stable(problem.plant, K)
-    out["plant_loop_stable"] = plant_ok
     out["synthesis"] = design.summary()
     out["continuous"] = None if design.dt else _mats(K)
     out["discrete"] = None
     out["sample_rate"] = None
     unstable: list[str] = []
-    gam = "inf" if out["gamma_written"] is None else f"{out['gamma_written']:.4g}"
-    reduced = " (reduced)" if K is not design.K else ""
-    out["summary"].append(f"gamma = {gam} (verified closed-loop norm of the written controller), "
-                          f"order {K.nstates}{reduced}")
-    if "reduced" in out and "note" in out["reduced"]:
-        out["summary"].append(f"reduce: {out['reduced']['note']}")
-    what = ("continuous closed loop" if not design.dt
-            else f"closed loop at dt = {design.dt:g} s")
-    key = "max Re λ" if not design.dt else "spectral radius"
-    ok = loop.stable and plant_ok is not False
-    detail = f"{key} = {loop.stability_measure:.4g}"
-    if plant_ok is False:
-        detail += ", plant loop unstable"
-    out["summary"].append(f"{what}: {'stable' if ok else 'UNSTABLE'} ({detail})")
-    if not ok:
-        unstable.append(f"{what} ({detail})")
-    if design.dt:
-        out["discrete"] = {**_mats(K), "dt": design.dt, "loop_stable": loop.stable,
-                           "spectral_radius": loop.stability_measure,
-                           "gamma": out["gamma_written"]}
-        out["sample_rate"] = 1.0 / design.dt
-    if out["gamma_written"] is not None and out["gamma_written"] > 1:
-        out["warnings"].append(f"γ = {out['gamma_written']:.4g} > 1: the weights are not met")
+    _continuous(problem, design, K, out, unstable)
     if "discretize" in cfg:
         _sampled(cfg, problem, K, out, unstable)
     out["unstable_loops"] = list(unstable)
