@@ -173,6 +173,7 @@ def test_bad_time_is_named():
         fit_pi(np.r_[np.arange(20.0), np.inf], np.arange(21.0))
 
 
+@pytest.mark.slow
 def test_mpi_fit_on_closed_loops_only_keeps_dead_zone_weights_bounded():
     """A record of closed loops (virgin curve skipped) leaves some dead-zone slopes free: the
     smoothness penalty keeps them near their neighbours instead of running to ±1e3."""

@@ -8,8 +8,8 @@ Design file (TOML)::
     frequency_unit = "Hz"      # stm_*: Hz | rad/s
     db = "amplitude"           # stm_*: amplitude | power
     # mixed_sensitivity:
-    #   plant = {num = [...], den = [...]}
-    #   w1 = {dc_gain = 100, crossover = 10, hf_gain = 0.5}   (or {num, den}, or a number)
+    #   plant = {num = [...], den = [...]}   (SISO, highest power first, proper; or a gain)
+    #   w1 = {dc_gain = 100, crossover = 10, hf_gain = 0.5}   (or {num, den}, or a number > 0)
     #   w2 = 0.1 ; w3 = {...}
     # state_space: A, B, C, D (lists of rows), nmeas, ncon, dt (optional, s)
 
