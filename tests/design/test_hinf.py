@@ -19,16 +19,17 @@ def _ref(sys):
 
 
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
-def test_stm_siso_fast_verified_stable(axis):
+def test_stm_siso_verified_stable(axis):
     prob = stm_siso_problem(axis)
     with pytest.warns(RegularizationWarning, match="control penalty"):
-        d = hinf_synthesis(prob.P, 1, 1, regularize=True)
+        # a limit far above the ~1 s it takes: `converged` must not depend on the machine's load
+        d = hinf_synthesis(prob.P, 1, 1, regularize=True, time_limit=1e4)
     assert d.stable and d.order == 6 and d.converged
     assert d.gamma == pytest.approx(_ref(d.closed_loop), rel=1e-3)
     assert d.gamma <= d.gamma_regularized * (1 + 1e-9)
 
 
-def test_stm_mimo_fast_verified_stable():
+def test_stm_mimo_verified_stable():
     prob = stm_mimo_problem()
     with pytest.warns(RegularizationWarning):
         d = hinf_synthesis(prob.P, 3, 3, regularize=True)
@@ -139,7 +140,7 @@ def test_time_limit_is_honoured(monkeypatch):
     from piezokit.design.hinf import TimeLimitWarning
 
     prob = _simple_problem()
-    full = hinf_synthesis(prob.P, 1, 1, tol=1e-6)
+    full = hinf_synthesis(prob.P, 1, 1, tol=1e-6, time_limit=1e4)
     clock = _FakeClock(1.0)
     monkeypatch.setattr(hinf_module, "time", clock)
     with pytest.warns(TimeLimitWarning, match="time_limit = 10 s"):
