@@ -236,3 +236,16 @@ def test_bad_design_values_one_line_error(tmp_path, body, msg):
     assert res.exit_code == 2, res.output
     err = res.stderr.strip()
     assert err.startswith("error:") and msg in err and "\n" not in err, err
+
+
+@pytest.mark.parametrize("fs", [10.0, 300.0, 2000.0, 20000.0])
+def test_printed_word_is_the_reference_verdict(tmp_path, fs):
+    out = tmp_path / "k.json"
+    res = _run(tmp_path, MIXED + f"[discretize]\nsample_rate = {fs}\n", "--out", str(out),
+               "--allow-unstable")
+    assert res.exit_code == 0, res.output
+    d = json.loads(out.read_text())
+    ref_stable = _sampled_radius_ref(PLANT_NUM, PLANT_DEN, d["discrete"], fs) < 1.0
+    line = [ln for ln in res.stdout.splitlines() if ln.startswith("sampled closed loop")][0]
+    assert (": stable (" in line) is ref_stable and ("UNSTABLE" in line) is (not ref_stable)
+    assert d["discrete"]["loop_stable"] is ref_stable
