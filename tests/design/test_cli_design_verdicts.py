@@ -207,31 +207,32 @@ G1 = 'plant = {num = [1.0], den = [1.0, 1.0]}\n'
     (BASE + 'plant = {num = [1.0, 0.0, 0.0], den = [1.0, 1.0]}\n' + W12,
      "[problem] plant: improper transfer function (numerator degree 2 > denominator degree 1)"),
     (BASE + G1 + W12 + 'w3 = {num = [1.0, 0.0], den = [1.0]}\n', "[problem] w3: improper"),
-    (BASE + 'plant = {num = [nan], den = [1.0, 1.0]}\n' + W12, "[problem] plant num[0]: expected a finite"),
-    (BASE + 'plant = {num = [1.0], den = [1.0, inf]}\n' + W12, "[problem] plant den[1]: expected a finite"),
-    (BASE + G1 + 'w1 = {dc_gain = nan, crossover = 1.0, hf_gain = 0.5}\n', "[problem] w1 dc_gain"),
-    (BASE + G1 + 'w1 = {dc_gain = 100, crossover = 1.0, hf_gain = 0.5}\nw2 = inf\n', "[problem] w2: expected a finite"),
+    (BASE + 'plant = {num = [nan], den = [1.0, 1.0]}\n' + W12, "problem.plant.num[0]: expected a finite number, got nan"),
+    (BASE + 'plant = {num = [1.0], den = [1.0, inf]}\n' + W12, "problem.plant.den[1]: expected a finite number, got inf"),
+    (BASE + G1 + 'w1 = {dc_gain = nan, crossover = 1.0, hf_gain = 0.5}\n', "problem.w1.dc_gain: expected a finite number, got nan"),
+    (BASE + G1 + 'w1 = {dc_gain = 100, crossover = 1.0, hf_gain = 0.5}\nw2 = inf\n', "problem.w2: expected a finite number, got inf"),
     (BASE + G1 + 'w1 = {dc_gain = 100, crossover = 1.0, hf_gain = 0.5, extra = 1}\n', "[problem] w1: expected keys"),
     ('[problem]\nkind = "state_space"\nA = [[nan]]\nB = [[1.0, 1.0]]\nC = [[1.0], [1.0]]\n'
-     'D = [[0.0, 1.0], [1.0, 0.0]]\n', "[problem] A: contains NaN or inf"),
+     'D = [[0.0, 1.0], [1.0, 0.0]]\n', "problem.A[0][0]: expected a finite number, got nan"),
     (BASE + G1 + W12 + '[reduce]\norder = 3\n', "[reduce] order: 3 is above the order 2"),
     (BASE + G1 + W12 + '[reduce]\norder = -1\n', "[reduce] order: expected an integer >= 0"),
     (BASE + G1 + W12 + '[reduce]\n', "[reduce] order: required"),
     (BASE + G1 + W12 + '[reduction]\norder = 1\n', "unknown table(s) ['reduction']"),
     (BASE + G1 + W12 + '[discretize]\nsample_rate = 100\nmethod = "tustin"\nrate = 3\n',
      "[discretize]: unknown keys ['rate']"),
-    (BASE + G1 + W12 + '[discretize]\nsample_rate = nan\n', "[discretize] sample_rate"),
+    (BASE + G1 + W12 + '[discretize]\nsample_rate = nan\n', "discretize.sample_rate: expected a finite number, got nan"),
     (BASE + G1 + W12 + '[discretize]\nsample_rate = -5\n',
      "[discretize] sample_rate: expected a positive number"),
     (BASE + G1 + W12 + '[discretize]\nsample_rate = 100\nmethod = "foh"\n', "[discretize] method"),
     (BASE + G1 + W12 + '[discretize]\nmethod = "zoh"\n', "[discretize] sample_rate: required"),
-    (BASE + G1 + W12 + '[synthesis]\ntol = nan\n', "[synthesis] tol: expected a finite number"),
+    (BASE + G1 + W12 + '[synthesis]\ntol = nan\n', "synthesis.tol: expected a finite number, got nan"),
     (BASE + G1 + W12 + 'axis = "x"\n', "[problem]: unknown keys ['axis']"),
     ('[problem]\nkind = "state_space"\nA = [[0.5]]\nB = [[1.0, 1.0]]\nC = [[1.0], [1.0]]\n'
      'D = [[0.0, 1.0], [1.0, 0.0]]\ndt = 0.1\n[discretize]\nsample_rate = 10\n',
      "[discretize]: the problem is already discrete-time"),
 ])
 def test_bad_design_values_one_line_error(tmp_path, body, msg):
+    # NaN/inf are refused when the file is read (piezokit.io.files), naming the key
     res = _run(tmp_path, body)
     assert res.exit_code == 2, res.output
     err = res.stderr.strip()
