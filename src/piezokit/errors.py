@@ -37,3 +37,12 @@ class SynthesisError(PiezokitError, RuntimeError):
 
 class IdentificationError(PiezokitError, RuntimeError):
     """A fit did not converge or the data does not determine the model."""
+
+
+class ExportError(PiezokitError, ValueError):
+    """A controller cannot be exported to the requested target (unstable, non-causal, order
+    beyond the target's limit, word length too short)."""
+
+
+class ToolchainError(PiezokitError, RuntimeError):
+    """A build tool needed at run time (the C compiler) is missing or failed."""
