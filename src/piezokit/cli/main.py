@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "piezokit.cli.fit",
     "piezokit.cli.design",
     "piezokit.cli.reproduce",
+    "piezokit.cli.export",
 )
 
 for _name in COMMAND_MODULES:
