@@ -30,6 +30,7 @@ fit the format's coefficient bits (the most robust one if none does).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -270,7 +271,9 @@ def sos(ctrl: DiscreteController) -> Realization:
     if ctrl.order == 0:
         return Realization("sos", (Section(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
                                            ctrl.d.copy()),), ctrl.dt)
-    z, p, k = sig.ss2zpk(ctrl.a, ctrl.b, ctrl.c, ctrl.d)
+    with warnings.catch_warnings():  # conditioning is checked below, on the frequency response
+        warnings.simplefilter("ignore", sig.BadCoefficients)
+        z, p, k = sig.ss2zpk(ctrl.a, ctrl.b, ctrl.c, ctrl.d)
     z = z[np.isfinite(z)]
     if z.size > p.size:
         raise ExportError("realization sos: more zeros than poles (non-causal)")
