@@ -277,7 +277,17 @@ def sos(ctrl: DiscreteController) -> Realization:
     z = z[np.isfinite(z)]
     if z.size > p.size:
         raise ExportError("realization sos: more zeros than poles (non-causal)")
-    tab = sig.zpk2sos(z, p, k)
+    # zpk2sos reads the zeros and poles in z^-1 form, which drops the relative degree
+    # dly = #poles - #zeros (its result is z^dly H): put those delays back by shifting the
+    # numerators of sections that have a free trailing coefficient.
+    tab = np.array(sig.zpk2sos(z, p, k), dtype=float)
+    dly = p.size - z.size
+    for row in tab:
+        while dly > 0 and row[2] == 0.0 and (row[0] != 0.0 or row[1] != 0.0):
+            row[0], row[1], row[2] = 0.0, row[0], row[1]
+            dly -= 1
+    if dly:
+        raise ExportError("realization sos: cannot place the controller's delays in the sections; use ss or modal")
     secs = []
     for b0, b1, b2, _a0, a1, a2 in tab:
         if a2 == 0.0 and b2 == 0.0:
@@ -288,7 +298,7 @@ def sos(ctrl: DiscreteController) -> Realization:
                                 np.array([[b1 - a1 * b0], [b2 - a2 * b0]]),
                                 np.array([[1.0, 0.0]]), np.array([[b0]])))
     r = Realization("sos", tuple(secs), ctrl.dt)
-    if r.order != ctrl.order:
+    if r.order not in (ctrl.order, ctrl.order + 1):  # + 1: a padded pole at the origin (a delay state)
         raise ExportError(f"realization sos: {r.order} states from the zeros and poles, controller has "
                           f"{ctrl.order}")
     return _check_equal(ctrl, r, "sos")
