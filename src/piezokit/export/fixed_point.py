@@ -39,6 +39,8 @@ from piezokit.export.realization import Realization, Section
 
 #: Formats: name -> word bits.
 FORMATS = {"q15": 16, "q31": 32}
+#: Longest word: products of two words and their sums must fit the 64-bit accumulator.
+_MAX_WORD = 32
 _MASK = (1 << 64) - 1
 
 
@@ -78,7 +80,7 @@ class FixedPlan:
     Attributes
     ----------
     word : int
-        Word bits W (16 or 32 for C; the model accepts 8–48).
+        Word bits W (16 or 32 for C; the model accepts 8–32).
     input_frac : tuple of int
     sections : tuple of SectionPlan
     input_range : tuple of float
@@ -250,7 +252,7 @@ def plan(r: Realization, fmt: str, input_range, *, tolerance: float = 0.01) -> F
     ----------
     r : Realization
     fmt : {"q15", "q31"} or int
-        Format name, or a word length in bits (8–48, for the model only).
+        Format name, or a word length in bits (8–32, for the model only).
     input_range : float or sequence of float
         U_j > 0: the largest |u_j| the controller will see, per input (one value: all inputs).
     tolerance : float
@@ -266,8 +268,8 @@ def plan(r: Realization, fmt: str, input_range, *, tolerance: float = 0.01) -> F
         When the word length is not realizable; the message states the bits needed.
     """
     word = FORMATS.get(fmt, fmt) if isinstance(fmt, str) else int(fmt)
-    if not isinstance(word, int) or not 8 <= word <= 48:
-        raise ParameterError(f"format: expected q15, q31 or a word length 8..48, got {fmt!r}")
+    if not isinstance(word, int) or not 8 <= word <= _MAX_WORD:
+        raise ParameterError(f"format: expected q15, q31 or a word length 8..{_MAX_WORD}, got {fmt!r}")
     urange = np.broadcast_to(np.asarray(input_range, dtype=float), (r.ninputs,)).copy()
     if urange.size != r.ninputs or not np.all(np.isfinite(urange)) or np.any(urange <= 0):
         raise ParameterError(f"input_range: expected {r.ninputs} positive finite value(s), got {input_range!r}")
@@ -275,12 +277,15 @@ def plan(r: Realization, fmt: str, input_range, *, tolerance: float = 0.01) -> F
     if ok:
         return p
     needed = None
-    for w in range(word + 1, 49):
-        if _attempt(r, w, urange, tolerance)[1]:
-            needed = w
-            break
+    if word < _MAX_WORD and _attempt(r, _MAX_WORD, urange, tolerance)[1]:
+        lo, hi = word, _MAX_WORD  # lo fails, hi passes: bisect (the figures improve with the word length)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (lo, mid) if _attempt(r, mid, urange, tolerance)[1] else (mid, hi)
+        needed = hi
     name = fmt if isinstance(fmt, str) else f"{word}-bit"
-    more = f"needs {needed} bits" if needed else "not realizable in 48 bits either"
+    more = (f"needs {needed} bits" if needed else
+            f"not realizable in {_MAX_WORD}-bit words with a 64-bit accumulator either")
     raise ExportError(f"format {name}: {word}-bit words are not enough for this controller ({more}; "
                       f"at {word} bits the {why})")
 
