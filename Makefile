@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/engine.py
 	$(BIN)/python bench/hysteresis.py
 	$(BIN)/python bench/design.py
+	$(BIN)/python bench/export.py
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info

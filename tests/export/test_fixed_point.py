@@ -130,3 +130,24 @@ def test_unstable_quantization_is_refused():
     ctrl = from_system(control.ss([[1 - 2e-5]], [[2e-5]], [[1.0]], [[0.0]], 1e-4))
     with pytest.raises(ExportError, match=r"format q15: .*needs \d+ bits; at 16 bits the quantized controller unstable"):
         F.plan(R.realize(ctrl, "ss"), "q15", 1.0)
+
+
+@needs_cc
+def test_stm_mimo_q31_at_25khz_is_bit_exact_and_within_its_bounds(tmp_path):
+    """The 22-state 3x3 controller of seed 000: Q31 plan, C bit-exact, errors inside the bounds."""
+    from piezokit.cases.stm.designs import designs
+
+    ctrl = from_system(designs().mimo.K, rate=25_000, name="stm")
+    r = R.realize(ctrl, "modal")
+    p = F.plan(r, "q31", 1.0)
+    hdr, src = c_codegen.generate_fixed(p, "stm")
+    cc = build.compile_controller(hdr, src, "stm", "int32_t", 3, 3, directory=tmp_path)
+    u = np.random.default_rng(6).uniform(-1, 1, size=(1500, 3))
+    u[1000:] = np.sign(u[1000:])  # at the range's edge
+    ui = p.quantize_input(u)
+    ref = F.simulate_fixed(p, ui)
+    y, sat = cc.run(ui)
+    assert np.array_equal(y.astype(np.int64), ref.y) and sat == ref.saturations == 0
+    uq = ui * 2.0 ** -np.asarray(p.input_frac, dtype=float)
+    err = np.max(np.abs(p.dequantize_output(ref.y) - r.simulate(uq)), axis=0)
+    assert np.all(err <= p.noise_bound + p.coefficient_error_bound)
