@@ -39,7 +39,7 @@ def _stm(rate):
 def _accuracy(rep) -> str:
     c = rep["check"]
     if "bit_exact" in c:
-        return f"bit-exact: {c['bit_exact']}, saturated stores {c['saturated_stores']}"
+        return f"bit-exact: {c['bit_exact']}, saturations {c['saturations']}"
     if "relative_error" in c:
         return f"rel. error {c['relative_error']:.1e}"
     return f"max error {c['max_abs_error']:.1e} ≤ bound {max(c['analysed_bound']):.2g}: {c['passed']}"

@@ -151,3 +151,16 @@ def test_stm_mimo_q31_at_25khz_is_bit_exact_and_within_its_bounds(tmp_path):
     uq = ui * 2.0 ** -np.asarray(p.input_frac, dtype=float)
     err = np.max(np.abs(p.dequantize_output(ref.y) - r.simulate(uq)), axis=0)
     assert np.all(err <= p.noise_bound + p.coefficient_error_bound)
+
+
+@needs_cc
+def test_fixed_point_output_saturation_matches_the_model(tmp_path):
+    from piezokit.export.targets import export
+
+    ctrl = load_design(KY, name="ky")
+    res = export(ctrl, tmp_path, fmt="q31", input_range=25.0, saturation=(-10.0, 10.0), timing_steps=0)
+    chk = res.report["check"]
+    assert chk["bit_exact"] and chk["passed"]
+    assert chk["saturations"] == chk["reference_saturations"] > 0
+    lo, hi = res.plan.output_limits((-10.0, 10.0))[0]
+    assert res.plan.dequantize_output(np.array([[hi]]))[0, 0] == pytest.approx(10.0, abs=1e-6)

@@ -222,8 +222,8 @@ def generate_fixed(plan: FixedPlan, name: str, opts: COptions = COptions(),
     name : str
     opts : COptions
         ``anti_windup`` is not supported in fixed point.
-    out_limits : (int, int), optional
-        Output clamp in the output format (from ``opts.saturation``).
+    out_limits : list of (int, int), optional
+        Output clamp per output, in each output's format (from ``opts.saturation``).
 
     Returns
     -------
@@ -286,8 +286,9 @@ def generate_fixed(plan: FixedPlan, name: str, opts: COptions = COptions(),
         else:
             body.append(f"    t = {t};")
         if out_limits is not None:
-            body.append(f"    if (t > {out_limits[1]}) t = {out_limits[1]}; "
-                        f"else if (t < {out_limits[0]}) t = {out_limits[0]};")
+            lo, hi_i = out_limits[i]
+            body.append(f"    if (t > {hi_i}) {{ t = {hi_i}; ++s->saturations; }} "
+                        f"else if (t < {lo}) {{ t = {lo}; ++s->saturations; }}")
         body.append(f"    out->y[{i}] = ({ct})t;")
     helpers = f"""
 /* Round a 64-bit accumulator by 2^shift (half up) and store it in {w} bits with saturation. */

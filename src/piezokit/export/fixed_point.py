@@ -107,6 +107,12 @@ class FixedPlan:
     output_range: np.ndarray
     quantized: Realization
 
+    def output_limits(self, saturation: tuple) -> list:
+        """(lo, hi) in controller units → integer limits per output, in each output's format."""
+        lim = (1 << (self.word - 1)) - 1
+        return [(max(-lim - 1, int(math.ceil(saturation[0] * 2.0 ** f))),
+                 min(lim, int(math.floor(saturation[1] * 2.0 ** f)))) for f in self.output_frac]
+
     @property
     def output_frac(self) -> tuple:
         """Fractional bits of the controller outputs."""
@@ -329,8 +335,9 @@ def simulate_fixed(p: FixedPlan, u_int: np.ndarray, *, ff_int: np.ndarray | None
         Inputs in their formats (see :meth:`FixedPlan.quantize_input`).
     ff_int : numpy.ndarray, optional
         Feedforward (N, p) in the output format, added to the output with saturation.
-    out_limits : (lo, hi) of int, optional
-        Output clamp in the output format.
+    out_limits : list of (lo, hi) of int, optional
+        Output clamp per output, in the output's format (clamps are counted with the
+        saturations, as in the C).
 
     Returns
     -------
@@ -376,6 +383,11 @@ def simulate_fixed(p: FixedPlan, u_int: np.ndarray, *, ff_int: np.ndarray | None
                 out.append(t2)
             v = out
         if out_limits is not None:
-            v = [max(out_limits[0], min(out_limits[1], val)) for val in v]
+            out = []
+            for j, val in enumerate(v):
+                t = max(out_limits[j][0], min(out_limits[j][1], val))
+                sats += t != val
+                out.append(t)
+            v = out
         y[k] = v
     return FixedRun(y, int(sats), np.array(peak, dtype=np.int64))

@@ -69,14 +69,13 @@ def _check_c(ctrl, r, fmt, plan, cc, urange, opts, aw, seed: int = 0, n: int = 4
         ffi = None
         if ff is not None:
             ffi = np.rint(ff * 2.0 ** np.asarray(plan.output_frac)).astype(np.int64)
-        lim = None
-        if sat is not None:
-            lim = tuple(int(np.rint(v * 2.0 ** plan.output_frac[0])) for v in sat)
+        lim = plan.output_limits(sat) if sat is not None else None
         ref = fixed_point.simulate_fixed(plan, ui, ff_int=ffi, out_limits=lim)
         y, nsat = cc.run(ui, ffi)
         return {"inputs": n, "seed": seed, "bit_exact": bool(np.array_equal(y.astype(np.int64), ref.y)),
-                "saturated_stores": int(nsat), "reference_saturated_stores": ref.saturations,
-                "passed": bool(np.array_equal(y.astype(np.int64), ref.y)) and nsat == 0 == ref.saturations}
+                "saturations": int(nsat), "reference_saturations": ref.saturations,
+                "passed": bool(np.array_equal(y.astype(np.int64), ref.y)) and nsat == ref.saturations
+                and (nsat == 0 or sat is not None)}
     ref = reference.simulate_float(r, u, ff=ff, saturation=sat, aw_gain=aw)
     y, _ = cc.run(u, ff)
     err = float(np.max(np.abs(y.astype(float) - ref)))
@@ -181,9 +180,7 @@ def export(ctrl: DiscreteController, out_dir: str | Path, *, target: str = "c", 
         _write(out / "report.json", json.dumps(rep, indent=2) + "\n", files)
         return ExportResult(files, rep, r, plan)
     if plan is not None:
-        lim = None
-        if saturation is not None:
-            lim = tuple(int(np.rint(v * 2.0 ** plan.output_frac[0])) for v in saturation)
+        lim = plan.output_limits(saturation) if saturation is not None else None
         hdr, src = c_codegen.generate_fixed(plan, name, opts, lim)
     else:
         hdr, src = c_codegen.generate_float(r, fmt, name, opts, aw)
