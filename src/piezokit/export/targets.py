@@ -90,7 +90,11 @@ def _check_c(ctrl, r, fmt, plan, cc, urange, opts, aw, seed: int = 0, n: int = 4
             out["passed"] = None
             out["note"] = "the float32 bound is analysed without saturation and feedforward"
         else:
-            bound = reference.float32_error_bound(r, urange)
+            try:
+                bound = reference.float32_error_bound(r, urange)
+            except ExportError as exc:  # e.g. an impulse response too long for the ℓ1 sum
+                out.update(analysed_bound=None, passed=None, note=f"float32 bound not analysed: {exc}")
+                return out
             out["analysed_bound"] = bound.tolist()
             out["passed"] = bool(np.all(np.max(np.abs(y.astype(float) - ref), axis=0) <= bound))
     return out
@@ -166,7 +170,11 @@ def export(ctrl: DiscreteController, out_dir: str | Path, *, target: str = "c", 
     if plan is not None:
         rep["fixed_point"] = plan.to_dict()
     elif fmt == "float32" and urange is not None:
-        rep["float32_error_bound"] = reference.float32_error_bound(r, urange).tolist()
+        try:
+            rep["float32_error_bound"] = reference.float32_error_bound(r, urange).tolist()
+        except ExportError as exc:
+            rep["float32_error_bound"] = None
+            rep["float32_error_bound_note"] = str(exc)
     if aw is not None:
         rep["anti_windup_gain"] = aw.tolist()
     if target == "json":
