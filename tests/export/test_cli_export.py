@@ -122,8 +122,12 @@ def test_committed_design_is_the_example_design_file():
 
     from piezokit.cli.design import run_design
 
+    import warnings
+
     cfg = tomllib.loads((EX.parent / "design" / "cantilever-y.toml").read_text())
-    fresh, _, _ = run_design(cfg)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the design's reported regularization
+        fresh, _, _ = run_design(cfg)
     d = fresh["discrete"]
     k = load_design(KY)
     for w in (1e-4, 1e-2, 0.3, 2.0):

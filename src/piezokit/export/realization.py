@@ -426,8 +426,8 @@ def candidates(ctrl: DiscreteController) -> list[str]:
     return [k for k in KINDS if siso or k != "sos"]
 
 
-def choose(ctrl: DiscreteController, kind: str = "auto", coefficient_bits: int = 52
-           ) -> tuple[Realization, list[Assessment]]:
+def choose(ctrl: DiscreteController, kind: str = "auto", coefficient_bits: int = 52,
+           one_section: bool = False) -> tuple[Realization, list[Assessment]]:
     """Build the requested realization (or choose one) and assess every candidate.
 
     Parameters
@@ -437,6 +437,8 @@ def choose(ctrl: DiscreteController, kind: str = "auto", coefficient_bits: int =
         ``auto`` or one of :data:`KINDS`.
     coefficient_bits : int
         Fractional bits of the target's coefficients (52 float64, 23 float32, 15/31 fixed).
+    one_section : bool
+        ``auto`` only: leave out ``sos`` (anti-windup needs a one-section realization).
 
     Returns
     -------
@@ -444,7 +446,7 @@ def choose(ctrl: DiscreteController, kind: str = "auto", coefficient_bits: int =
         The realization used and the figures of every candidate (failed ones with ``error``).
     """
     built, table = {}, []
-    kinds = candidates(ctrl) if kind == "auto" else [kind]
+    kinds = [k for k in candidates(ctrl) if not (one_section and k == "sos")] if kind == "auto" else [kind]
     if kind != "auto" and kind not in BUILDERS:
         raise ParameterError(f"realization: expected auto or one of {', '.join(KINDS)}, got {kind!r}")
     for k in kinds:

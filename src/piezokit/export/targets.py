@@ -156,7 +156,7 @@ def export(ctrl: DiscreteController, out_dir: str | Path, *, target: str = "c", 
         cfg = reports.pyrpl_config(ctrl)
         _write(out / f"{name}_pyrpl.json", json.dumps(cfg, indent=2) + "\n", files)
         return ExportResult(files, cfg, None)
-    r, table = choose(ctrl, realization, _COEF_BITS[fmt])
+    r, table = choose(ctrl, realization, _COEF_BITS[fmt], one_section=anti_windup)
     opts = c_codegen.COptions(saturation, anti_windup, feedforward)
     aw = reference.anti_windup_gain(r) if anti_windup else None
     plan = fixed_point.plan(r, fmt, urange, tolerance=tolerance) if fixed else None
