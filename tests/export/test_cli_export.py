@@ -136,3 +136,17 @@ def test_committed_design_is_the_example_design_file():
         a, b, c, dd = (np.asarray(d[x]) for x in "ABCD")
         h1 = (c @ np.linalg.solve(z * np.eye(2) - a, b) + dd)[0, 0]
         assert abs(h1 - h0) <= 1e-6 * abs(h0)
+
+
+@needs_cc
+def test_plant_option_reports_the_closed_loop_cost(tmp_path):
+    res = runner.invoke(app, ["export", str(KY), "--format", "q31", "--input-range", "25", "--out", str(tmp_path),
+                              "--plant", str(EX.parent / "design" / "cantilever-y.toml")])
+    assert res.exit_code == 0, res.output
+    assert "closed loop stable" in res.output
+    cl = json.loads((tmp_path / "report.json").read_text())["closed_loop"]
+    assert cl["loop_stable"] and cl["loop_spectral_radius"] < 1
+    assert 0 < cl["max_output_difference_rel"] < 1e-4
+    assert cl["ideal"][0] > 0 and abs(cl["relative_degradation"][0]) < 1e-4
+    res = runner.invoke(app, ["export", str(KY), "--out", str(tmp_path), "--plant", str(tmp_path / "no.toml")])
+    assert res.exit_code == 2 and "file not found" in res.output

@@ -32,6 +32,23 @@ def _saturation(text: str | None):
     return tuple(vals)
 
 
+def _plant(path: Path):
+    """The continuous plant of a design TOML's [problem] (for the closed-loop report)."""
+    import tomllib
+
+    from piezokit.cli.design import build_problem
+    from piezokit.errors import ParameterError
+
+    try:
+        cfg = tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"--plant {path}: invalid TOML ({exc})") from None
+    problem = build_problem(cfg)
+    if problem.plant is None:
+        raise ParameterError(f"--plant {path}: this [problem] kind has no plant to close a loop with")
+    return problem.plant
+
+
 def _default_name(path: Path) -> str:
     name = re.sub(r"[^a-z0-9_]", "_", path.stem.lower())
     return name if name and not name[0].isdigit() else f"ctrl_{name}"
@@ -56,6 +73,8 @@ def register(app: typer.Typer) -> None:
         feedforward: bool = typer.Option(False, "--feedforward", help="add an ff input port to the output"),
         name: str = typer.Option(None, "--name", help="C prefix (default: the file name)"),
         no_compile: bool = typer.Option(False, "--no-compile", help="write the C without compiling it"),
+        plant: Path = typer.Option(None, "--plant",
+                                   help="design TOML whose [problem] plant closes a loop around the C"),
     ) -> None:
         """Export a controller; the C is compiled and checked against its reference."""
         import json
@@ -67,9 +86,10 @@ def register(app: typer.Typer) -> None:
         if ur is not None and len(ur) == 1:
             ur = ur[0]
         ctrl = load_design(design, rate=rate, name=name or _default_name(Path(design)))
+        G = _plant(plant) if plant is not None else None
         res = export(ctrl, out, target=target, fmt=fmt, realization=realization, input_range=ur,
                      saturation=_saturation(saturation), anti_windup=anti_windup, feedforward=feedforward,
-                     compile_check=not no_compile and target == "c")
+                     compile_check=not no_compile and target == "c", plant=G)
         rep = res.report
         if target == "pyrpl":
             typer.echo(f"PyRPL IIR configuration (untested on hardware): {len(rep['poles_hz'])} poles, "
@@ -83,6 +103,11 @@ def register(app: typer.Typer) -> None:
             line += f"; compiled and checked against the reference: {verdict}"
             if "time_per_step_s" in rep:
                 line += f"; {1e9 * rep['time_per_step_s']:.0f} ns/step"
+        cl = rep.get("closed_loop")
+        if cl is not None:
+            line += ("; closed loop " + ("stable" if cl["loop_stable"] else "UNSTABLE")
+                     + " (step, RMS error): ideal " + ", ".join(f"{v:.4g}" for v in cl["ideal"])
+                     + ", exported " + ", ".join(f"{v:.4g}" for v in cl["exported"]))
         typer.echo(line + f"; wrote {', '.join(str(f) for f in res.files)}")
         if chk is not None and chk["passed"] is False:
             typer.echo("error: the compiled code does not match its reference: " + json.dumps(chk), err=True)

@@ -103,7 +103,7 @@ def _check_c(ctrl, r, fmt, plan, cc, urange, opts, aw, seed: int = 0, n: int = 4
 def export(ctrl: DiscreteController, out_dir: str | Path, *, target: str = "c", fmt: str = "float64",
            realization: str = "auto", input_range=None, saturation: tuple | None = None,
            anti_windup: bool = False, feedforward: bool = False, tolerance: float = 0.01,
-           compile_check: bool = True, timing_steps: int = 200_000) -> ExportResult:
+           compile_check: bool = True, timing_steps: int = 200_000, plant=None) -> ExportResult:
     """Export ``ctrl`` to ``out_dir``.
 
     Parameters
@@ -129,6 +129,9 @@ def export(ctrl: DiscreteController, out_dir: str | Path, *, target: str = "c", 
         Compile the C and run the checks of the module docstring.
     timing_steps : int
         Steps of the C timing (0: no timing).
+    plant : LTI, optional
+        Continuous plant (inputs = controller outputs): with it the compiled C also runs in
+        closed loop (:func:`closed_loop_report`) and the report gives the closed-loop cost.
 
     Returns
     -------
@@ -206,5 +209,51 @@ def export(ctrl: DiscreteController, out_dir: str | Path, *, target: str = "c", 
                 u = plan.quantize_input(u)
             times = [cc.time_per_step(u, timing_steps) for _ in range(5)]
             rep["time_per_step_s"] = float(np.median(times))
+        if plant is not None:
+            rep["closed_loop"] = closed_loop_report(ctrl, plant, cc, plan, urange, saturation)
     _write(out / "report.json", json.dumps(rep, indent=2) + "\n", files)
     return ExportResult(files, rep, r, plan, cc, aw)
+
+
+def closed_loop_report(ctrl: DiscreteController, plant, cc, plan, urange, saturation, n: int = 2000) -> dict:
+    """Closed-loop cost of the compiled controller: a step of half the input range (1 without a
+    range) on each reference, the compiled C stepped with the ZOH plant
+    (:func:`~piezokit.export.verify.sampled_loop`), against the ideal float64 controller.
+
+    Parameters
+    ----------
+    ctrl : DiscreteController
+    plant : LTI
+    cc : CompiledController
+    plan : FixedPlan or None
+    urange : numpy.ndarray or None
+    saturation : (lo, hi) or None
+    n : int
+        Samples.
+
+    Returns
+    -------
+    dict
+        :func:`~piezokit.export.verify.closed_loop_cost` plus the step amplitude and the
+        spectral radius of the ideal sampled loop (``loop_stable``).
+    """
+    from piezokit.design.discretize import check_discrete_loop
+    from piezokit.export import verify
+    from piezokit.export.realization import direct
+
+    amp = 0.5 * (urange if urange is not None else np.ones(ctrl.ninputs))
+    ref = np.zeros((n, ctrl.ninputs))
+    ref[10:] = amp
+    ideal = verify.sampled_loop(plant, verify.FloatStepper(direct(ctrl), saturation=saturation).step, ref,
+                                ctrl.sample_rate)
+    st = cc.stepper()
+    step = st.step if plan is None else verify.FixedStepper(st.step, plan).step
+    with np.errstate(all="ignore"):
+        ex = verify.sampled_loop(plant, step, ref, ctrl.sample_rate)
+    out = verify.closed_loop_cost(ideal, ex)
+    out["step_amplitude"] = amp.tolist()
+    out["samples"] = n
+    chk = check_discrete_loop(plant, ctrl.to_statespace(), ctrl.sample_rate)
+    out["loop_spectral_radius"] = chk.spectral_radius
+    out["loop_stable"] = chk.stable
+    return out
