@@ -78,8 +78,8 @@ def _sum_float(terms, ctype: str) -> str:
             parts.append(("+", name))
         elif c == -1.0:
             parts.append(("-", name))
-        else:
-            parts.append(("+", f"{_lit(c, ctype)} * {name}"))
+        else:  # a − c·x is bit-identical to a + (−c)·x: negation is exact
+            parts.append(("-" if c < 0 else "+", f"{_lit(abs(c), ctype)} * {name}"))
     if not parts:
         return "0" if ctype != "float" else "0.0f"
     out = parts[0][1] if parts[0][0] == "+" else f"-{parts[0][1]}"
