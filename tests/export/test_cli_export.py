@@ -46,10 +46,12 @@ def test_json_and_pyrpl_targets(tmp_path):
     two_pi = 2 * np.pi
     z = [two_pi * complex(*v) for v in cfg["zeros_hz"]]
     p = [two_pi * complex(*v) for v in cfg["poles_hz"]]
-    s0 = 1e-3j
-    h = cfg["zpk_gain_rad_s"] * np.prod([s0 - zi for zi in z]) / np.prod([s0 - pi for pi in p])
-    hc = complex(np.squeeze(control.evalfr(k.continuous, s0)))
-    assert abs(h + cfg["parallel_proportional_gain"] - hc) <= 1e-6 * abs(hc)
+    for s0 in (1e-3j, 1j, 30j, 1e3j, 3e4j):
+        h = cfg["zpk_gain_rad_s"] * np.prod([s0 - zi for zi in z]) / np.prod([s0 - pi for pi in p])
+        hc = complex(np.squeeze(control.evalfr(k.continuous, s0)))
+        assert abs(h + cfg["parallel_proportional_gain"] - hc) <= 1e-6 * abs(hc)
+    assert cfg["dc_gain"] + cfg["parallel_proportional_gain"] == pytest.approx(
+        float(np.real(np.squeeze(control.dcgain(k.continuous)))), rel=1e-9)
 
 
 @pytest.mark.parametrize("args,msg", [

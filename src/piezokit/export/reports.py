@@ -68,7 +68,7 @@ def memory(r: Realization, fmt: str) -> dict:
     w = _BYTES[fmt]
     coefs = sum(int(np.count_nonzero(m)) for s in r.sections for m in (s.a, s.b, s.c, s.d))
     return {"state_bytes": w * max(r.order, 1) + 4, "coefficients": coefs,
-            "coefficient_bytes": coefs * (8 if fmt.startswith("q") else w)}
+            "coefficient_bytes": coefs * w}
 
 
 def realization_json(r: Realization, fmt: str, extra: dict | None = None) -> dict:
