@@ -101,6 +101,8 @@ def register(app: typer.Typer) -> None:
         if chk is not None:
             verdict = {True: "passed", False: "FAILED", None: "not analysed"}[chk["passed"]]
             line += f"; compiled and checked against the reference: {verdict}"
+            if "relative_error_vs_controller" in chk:
+                line += f" (vs the controller's own matrices: {chk['relative_error_vs_controller']:.1e} relative)"
             if "time_per_step_s" in rep:
                 line += f"; {1e9 * rep['time_per_step_s']:.0f} ns/step"
         cl = rep.get("closed_loop")

@@ -41,9 +41,34 @@ def anti_windup_gain(r: Realization) -> np.ndarray:
     return s.a @ P @ s.c.T @ np.linalg.inv(s.c @ P @ s.c.T + np.eye(p))
 
 
+def _row_terms(coefs_x, coefs_v, aw_row=None):
+    """(kind, index, coefficient) of a C row in the generated order (zeros skipped)."""
+    t = [("x", j, float(c)) for j, c in enumerate(coefs_x) if c != 0.0]
+    t += [("v", j, float(c)) for j, c in enumerate(coefs_v) if c != 0.0]
+    if aw_row is not None:
+        t += [("w", j, float(c)) for j, c in enumerate(aw_row) if c != 0.0]
+    return t
+
+
+def _eval(terms, x, v, w) -> float:
+    """Left-to-right sum as the generated C writes it: ±1 as ±s, others as ±|c|·s."""
+    acc = None
+    for kind, j, c in terms:
+        s = x[j] if kind == "x" else (v[j] if kind == "v" else w[j])
+        val = s if abs(c) == 1.0 else abs(c) * s
+        neg = c < 0
+        if acc is None:
+            acc = -val if neg else val
+        else:
+            acc = acc - val if neg else acc + val
+    return 0.0 if acc is None else acc
+
+
 def simulate_float(r: Realization, u: np.ndarray, *, ff: np.ndarray | None = None,
                    saturation: tuple | None = None, aw_gain: np.ndarray | None = None) -> np.ndarray:
-    """Float64 response (N, p) of the step as generated, from zero state.
+    """Float64 response (N, p) of the step as generated, from zero state, with the C's order
+    of operations (so the float64 C matches it to the last bit on IEEE hardware without FMA
+    contraction, which ``-std=c99`` leaves off).
 
     Parameters
     ----------
@@ -60,25 +85,31 @@ def simulate_float(r: Realization, u: np.ndarray, *, ff: np.ndarray | None = Non
     -------
     numpy.ndarray
     """
-    if saturation is None and aw_gain is None and ff is None:
-        return r.simulate(u)
     u = np.asarray(u, dtype=float).reshape(-1, r.ninputs)
-    xs = [np.zeros(s.order) for s in r.sections]
-    y = np.empty((u.shape[0], r.noutputs))
     last = len(r.sections) - 1
+    prog = []
+    for i, s in enumerate(r.sections):
+        outs = [_row_terms(s.c[k], s.d[k]) for k in range(s.c.shape[0])]
+        aw = aw_gain if (i == last and aw_gain is not None) else None
+        states = [_row_terms(s.a[k], s.b[k], None if aw is None else aw[k]) for k in range(s.order)]
+        prog.append((outs, states))
+    xs = [[0.0] * s.order for s in r.sections]
+    y = np.empty((u.shape[0], r.noutputs))
+    lo, hi = saturation if saturation is not None else (None, None)
     for k in range(u.shape[0]):
-        v = u[k]
-        for i, s in enumerate(r.sections):
-            w = s.c @ xs[i] + s.d @ v
-            nxt = s.a @ xs[i] + s.b @ v
+        v = [float(q) for q in u[k]]
+        for i, (outs, states) in enumerate(prog):
+            x = xs[i]
+            w = [_eval(t, x, v, None) for t in outs]
+            d = None
             if i == last:
                 if ff is not None:
-                    w = w + ff[k]
-                ws = np.clip(w, *saturation) if saturation is not None else w
-                if aw_gain is not None:
-                    nxt = nxt + aw_gain @ (ws - w)
-                w = ws
-            xs[i] = nxt
+                    w = [wj + float(ff[k, j]) for j, wj in enumerate(w)]
+                if saturation is not None:
+                    ws = [min(max(wj, lo), hi) for wj in w]
+                    d = [a - b for a, b in zip(ws, w)]
+                    w = ws
+            xs[i] = [_eval(t, x, v, d) for t in states]
             v = w
         y[k] = v
     return y

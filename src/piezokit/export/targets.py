@@ -2,8 +2,9 @@
 
 For the C target the code is compiled with the system compiler and run on a seeded random
 input sequence within the input range against the reference of the same arithmetic:
-float64 against the controller's own recursion (relative error ≤ 1e-12 of the output's
-peak), float32 against its analysed bound, fixed point bit for bit against
+float64 against the realization's recursion (relative error ≤ 1e-12 of the output's peak;
+``relative_error_vs_controller`` also gives the error against the controller's own matrices,
+which includes the realization's conversion: ~1e-15 for ss and modal of K_Y, ~1e-11 for sos), float32 against its analysed bound, fixed point bit for bit against
 :func:`~piezokit.export.fixed_point.simulate_fixed` with no saturated store. The verdicts in
 ``report.json`` are those measured results.
 """
@@ -84,6 +85,10 @@ def _check_c(ctrl, r, fmt, plan, cc, urange, opts, aw, seed: int = 0, n: int = 4
     if fmt == "float64":
         out["relative_error"] = err / peak if peak else err
         out["passed"] = bool(err <= FLOAT64_RTOL * peak)
+        if sat is None and ff is None:  # the realization itself against the controller's recursion
+            y0 = ctrl.simulate(u)
+            p0 = float(np.max(np.abs(y0)))
+            out["relative_error_vs_controller"] = float(np.max(np.abs(y - y0))) / p0 if p0 else 0.0
     else:
         if sat is not None or ff is not None:
             out["analysed_bound"] = None
