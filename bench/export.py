@@ -41,7 +41,8 @@ def _accuracy(rep) -> str:
     if "bit_exact" in c:
         return f"bit-exact: {c['bit_exact']}, saturations {c['saturations']}"
     if "relative_error" in c:
-        return f"rel. error {c['relative_error']:.1e}"
+        return (f"rel. error {c['relative_error']:.1e} vs its reference, "
+                f"{c['relative_error_vs_controller']:.1e} vs the controller's matrices")
     if c.get("analysed_bound") is None:
         return f"max error {c['max_abs_error']:.1e} (bound not analysed)"
     return f"max error {c['max_abs_error']:.1e} ≤ bound {max(c['analysed_bound']):.2g}: {c['passed']}"
