@@ -98,3 +98,19 @@ def test_stm_mimo_compiled_c_in_the_loop_at_1mhz(stm, tmp_path):
     assert np.all(np.isfinite(ex.y))
     assert np.max(np.abs(ex.y - eng.y)) <= 1e-9 * 0.1
     assert np.max(np.abs(ex.e[-200:, 0])) < 0.1  # tracking, not just finite
+
+
+@needs_cc
+def test_q31_closed_loop_is_bit_exact_against_the_reference_model_in_the_loop(tmp_path):
+    """The integer model stepped with the same plant gives the same commands, bit for bit."""
+    from piezokit.export.fixed_point import FixedModelStepper
+
+    k = load_design(KY, name="ky")
+    G = cantilever_plant("y")
+    r = _steps(800)
+    res = export(k, tmp_path, fmt="q31", input_range=25.0, timing_steps=0)
+    c_loop = V.sampled_loop(G, V.FixedStepper(res.compiled.stepper().step, res.plan).step, r, k.sample_rate)
+    model = FixedModelStepper(res.plan)
+    m_loop = V.sampled_loop(G, V.FixedStepper(model.step, res.plan).step, r, k.sample_rate)
+    assert np.array_equal(c_loop.u, m_loop.u)
+    assert model.saturations == 0

@@ -324,8 +324,80 @@ class FixedRun:
     state_peak: np.ndarray
 
 
+def fixed_step(p: FixedPlan, xs: list, v: list, ff: list | None = None,
+               out_limits: list | None = None) -> tuple[list, int]:
+    """One step of the integer program: updates the section states ``xs`` (lists of int) in
+    place and returns (integer outputs, saturations of this step).
+
+    Parameters
+    ----------
+    p : FixedPlan
+    xs : list of list of int
+        State of each section (zeros initially: ``[[0] * n_i for each section]``).
+    v : list of int
+        Inputs in their formats.
+    ff : list of int, optional
+        Feedforward in the output formats.
+    out_limits : list of (int, int), optional
+        Output clamps (see :meth:`FixedPlan.output_limits`).
+
+    Returns
+    -------
+    (list of int, int)
+    """
+    w = p.word
+    hi = (1 << (w - 1)) - 1
+    sats = 0
+    for si, s in enumerate(p.sections):
+        x = xs[si]
+        outs = []
+        for row in s.out_rows:
+            val, sat = _store(sum(q * (x[j] if src == "x" else v[j]) for src, j, q in row.terms), row, w)
+            sats += sat
+            outs.append(val)
+        new = []
+        for row in s.state_rows:
+            val, sat = _store(sum(q * (x[j] if src == "x" else v[j]) for src, j, q in row.terms), row, w)
+            sats += sat
+            new.append(val)
+        xs[si] = new
+        v = outs
+    if ff is not None:
+        out = []
+        for j, val in enumerate(v):
+            t = val + int(ff[j])
+            t2 = max(-hi - 1, min(hi, t))
+            sats += t2 != t
+            out.append(t2)
+        v = out
+    if out_limits is not None:
+        out = []
+        for j, val in enumerate(v):
+            t = max(out_limits[j][0], min(out_limits[j][1], val))
+            sats += t != val
+            out.append(t)
+        v = out
+    return v, sats
+
+
+class FixedModelStepper:
+    """The reference integer model stepped one sample at a time (for closed loops without a
+    C compiler): ``step(u_int) -> y_int``, saturations counted in ``saturations``."""
+
+    def __init__(self, p: FixedPlan, out_limits: list | None = None) -> None:
+        self.plan, self.out_limits = p, out_limits
+        self.xs = [[0] * len(s.state_rows) for s in p.sections]
+        self.saturations = 0
+
+    def step(self, u_int) -> np.ndarray:
+        """One step on integer inputs; returns the integer outputs."""
+        y, sat = fixed_step(self.plan, self.xs, [int(q) for q in u_int], out_limits=self.out_limits)
+        self.saturations += sat
+        return np.array(y, dtype=np.int64)
+
+
 def simulate_fixed(p: FixedPlan, u_int: np.ndarray, *, ff_int: np.ndarray | None = None,
-                   out_limits: tuple | None = None) -> FixedRun:
+                   out_limits: list | None = None) -> FixedRun:
     """Run the integer program on integer inputs (N, m) from zero state.
 
     Parameters
@@ -344,50 +416,18 @@ def simulate_fixed(p: FixedPlan, u_int: np.ndarray, *, ff_int: np.ndarray | None
     FixedRun
     """
     u_int = np.asarray(u_int, dtype=np.int64).reshape(-1, len(p.input_frac))
-    w = p.word
-    hi = (1 << (w - 1)) - 1
     xs = [[0] * len(s.state_rows) for s in p.sections]
     npk = sum(len(s.state_rows) for s in p.sections)
-    peak = [0] * npk
+    peak = np.zeros(npk, dtype=np.int64)
     nout = len(p.sections[-1].out_rows)
     y = np.zeros((u_int.shape[0], nout), dtype=np.int64)
     sats = 0
     for k in range(u_int.shape[0]):
-        v = [int(q) for q in u_int[k]]
-        base = 0
-        for si, s in enumerate(p.sections):
-            x = xs[si]
-            outs = []
-            for row in s.out_rows:
-                acc = sum(q * (x[j] if src == "x" else v[j]) for src, j, q in row.terms)
-                val, sat = _store(acc, row, w)
-                sats += sat
-                outs.append(val)
-            new = []
-            for row in s.state_rows:
-                acc = sum(q * (x[j] if src == "x" else v[j]) for src, j, q in row.terms)
-                val, sat = _store(acc, row, w)
-                sats += sat
-                new.append(val)
-            xs[si] = new
-            for j, val in enumerate(new):
-                peak[base + j] = max(peak[base + j], abs(val))
-            base += len(new)
-            v = outs
-        if ff_int is not None:
-            out = []
-            for j, val in enumerate(v):
-                t = val + int(ff_int[k, j])
-                t2 = max(-hi - 1, min(hi, t))
-                sats += t2 != t
-                out.append(t2)
-            v = out
-        if out_limits is not None:
-            out = []
-            for j, val in enumerate(v):
-                t = max(out_limits[j][0], min(out_limits[j][1], val))
-                sats += t != val
-                out.append(t)
-            v = out
-        y[k] = v
-    return FixedRun(y, int(sats), np.array(peak, dtype=np.int64))
+        ff = None if ff_int is None else ff_int[k]
+        yk, sat = fixed_step(p, xs, [int(q) for q in u_int[k]], ff, out_limits)
+        sats += sat
+        y[k] = yk
+        flat = [abs(v) for sec in xs for v in sec]
+        if flat:
+            peak = np.maximum(peak, np.array(flat, dtype=np.int64))
+    return FixedRun(y, int(sats), peak)
