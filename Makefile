@@ -24,6 +24,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/hysteresis.py
 	$(BIN)/python bench/design.py
 	$(BIN)/python bench/fit_memory.py --rows 5000000
+	$(BIN)/python bench/export.py
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info

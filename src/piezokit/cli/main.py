@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "piezokit.cli.validate",
     "piezokit.cli.design",
     "piezokit.cli.reproduce",
+    "piezokit.cli.export",
 )
 
 for _name in COMMAND_MODULES:
