@@ -129,7 +129,7 @@ def test_committed_design_is_the_example_design_file():
     cfg = tomllib.loads((EX.parent / "design" / "cantilever-y.toml").read_text())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the design's reported regularization
-        fresh, _, _ = run_design(cfg)
+        fresh = run_design(cfg).result
     d = fresh["discrete"]
     k = load_design(KY)
     for w in (1e-4, 1e-2, 0.3, 2.0):
