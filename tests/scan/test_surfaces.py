@@ -99,3 +99,68 @@ def test_surface_sum_adds_parts_and_broadcasts():
     z = s.height(x, y)
     assert z.shape == (7, 5)
     np.testing.assert_allclose(z, a.height(x, y) + b.height(x, y))
+
+
+# --------------------------------------------------------------------- presets, rough, defects
+from piezokit.scan import STEP_HEIGHTS, PointDefects, RoughSurface  # noqa: E402
+from piezokit.errors import ParameterError  # noqa: E402
+
+
+def test_monatomic_step_heights_from_the_lattice_constants():
+    # Si a = 0.5431 nm, Au a = 0.4078 nm: (111) spacing a/sqrt(3); graphite c/2 = 0.335 nm
+    assert STEP_HEIGHTS["si111"] == pytest.approx(0.3136e-9, abs=1e-13)
+    assert STEP_HEIGHTS["au111"] == pytest.approx(0.2355e-9, abs=1e-13)
+    t = Terraces.monatomic("au111", terrace_width=5e-9)
+    z = t.height(np.array([1e-9, 6e-9, 11e-9]), 0.0)
+    np.testing.assert_allclose(np.diff(z), STEP_HEIGHTS["au111"])
+    with pytest.raises(ParameterError, match="material"):
+        Terraces.monatomic("cu100", 5e-9)
+
+
+def test_surfaces_compose_with_plus_into_one_flat_sum():
+    a, b, c = Plane(offset=1e-9), HexagonalLattice.hopg(), Terraces.monatomic("hopg", 4e-9)
+    s = a + b + c
+    assert isinstance(s, SurfaceSum) and s.parts == (a, b, c)
+    x, y = rng.uniform(0, 1e-8, 50), rng.uniform(0, 1e-8, 50)
+    np.testing.assert_allclose(s.height(x, y), a.height(x, y) + b.height(x, y) + c.height(x, y))
+
+
+def test_rough_surface_rms_correlation_and_seed():
+    xi = 1e-9
+    acf = []
+    for seed in range(6):
+        r = RoughSurface(rms=0.2e-9, correlation_length=xi, extent=40 * xi, seed=seed)
+        z = r.tile
+        assert z.std() == pytest.approx(0.2e-9, rel=1e-9)
+        n = z.shape[0]
+        lag = n // 40  # one correlation length in cells (8 cells per xi)
+        acf.append(np.mean(z * np.roll(z, lag, axis=1)) / z.var())
+    # Gaussian autocorrelation: exp(-1) at rho = xi (sample mean over 6 tiles of 40 xi)
+    assert np.mean(acf) == pytest.approx(math.exp(-1), abs=0.05)
+    same = RoughSurface(rms=0.2e-9, correlation_length=xi, extent=40 * xi, seed=2)
+    np.testing.assert_array_equal(same.tile, RoughSurface(0.2e-9, xi, 40 * xi, seed=2).tile)
+    assert not np.allclose(same.tile, RoughSurface(0.2e-9, xi, 40 * xi, seed=3).tile, atol=0.0)
+    # bilinear on the tile: the tile's own nodes come back, and it is periodic
+    n = same.tile.shape[0]
+    h = same.extent / n
+    np.testing.assert_allclose(same.height(5 * h, 7 * h), same.tile[7, 5], rtol=1e-9)
+    np.testing.assert_allclose(same.height(5 * h + same.extent, 7 * h), same.tile[7, 5], rtol=1e-9)
+    with pytest.raises(ParameterError, match="extent"):
+        RoughSurface(rms=1e-10, correlation_length=1e-9, extent=2e-9)
+
+
+def test_point_defects_sum_of_gaussians():
+    d = PointDefects(positions=np.array([[0.0, 0.0], [3e-9, 0.0]]), amplitude=-30e-12, width=0.25e-9)
+    assert d.height(0.0, 0.0) == pytest.approx(-30e-12, rel=1e-9)
+    # one width from the centre: exp(-1/2)
+    assert d.height(0.0, 0.25e-9) == pytest.approx(-30e-12 * math.exp(-0.5), rel=1e-6)
+    r = PointDefects.random(20, (0, 1e-8, 0, 2e-8), amplitude=1e-10, width=1e-10, seed=1)
+    assert r.positions.shape == (20, 2)
+    assert (r.positions[:, 0] >= 0).all() and (r.positions[:, 1] <= 2e-8).all()
+    with pytest.raises(ParameterError, match="positions"):
+        PointDefects(positions=np.zeros((3, 3)), amplitude=1e-10, width=1e-10)
+
+
+def test_seed004_grating_preset():
+    g = StripeGrating.seed004()
+    assert g.period == pytest.approx(4e-6) and g.depth == pytest.approx(100e-9)

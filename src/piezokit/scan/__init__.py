@@ -21,6 +21,9 @@ from piezokit.scan.surfaces import (
     HexagonalLattice,
     ImageSurface,
     Plane,
+    PointDefects,
+    RoughSurface,
+    STEP_HEIGHTS,
     Sinusoid,
     StripeGrating,
     SurfaceSum,
@@ -34,7 +37,7 @@ __all__ = [
     "reconstruct_raster", "rms", "surface_image",
     "ImageComparison", "compare_images",
     "render_image_png", "render_path_png",
-    "HexagonalLattice", "ImageSurface", "Plane", "Sinusoid", "StripeGrating", "SurfaceSum", "Terraces",
+    "HexagonalLattice", "ImageSurface", "Plane", "PointDefects", "RoughSurface", "STEP_HEIGHTS", "Sinusoid", "StripeGrating", "SurfaceSum", "Terraces",
     "along_path",
     "Lissajous", "Raster", "ScanPath", "Spiral", "path_coverage",
 ]

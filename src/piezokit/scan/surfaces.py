@@ -22,6 +22,10 @@ from piezokit import _validate as V
 from piezokit.errors import ParameterError
 
 
+#: Monatomic step heights (m) of :meth:`Terraces.monatomic` (sources in its docstring).
+STEP_HEIGHTS = {"si111": 0.5431e-9 / math.sqrt(3), "au111": 0.4078e-9 / math.sqrt(3), "hopg": 0.335e-9}
+
+
 def _xy(x, y) -> tuple[np.ndarray, np.ndarray]:
     xa = np.asarray(x, dtype=np.float64)
     ya = np.asarray(y, dtype=np.float64)
@@ -32,13 +36,24 @@ def _xy(x, y) -> tuple[np.ndarray, np.ndarray]:
     return xa, ya
 
 
+class _Composable:
+    """Mixin: ``a + b`` of two surfaces is their :class:`SurfaceSum` (flattened)."""
+
+    def __add__(self, other):
+        if not callable(getattr(other, "height", None)):
+            return NotImplemented
+        left = self.parts if isinstance(self, SurfaceSum) else (self,)
+        right = other.parts if isinstance(other, SurfaceSum) else (other,)
+        return SurfaceSum(parts=left + right)
+
+
 def _along(x: np.ndarray, y: np.ndarray, angle: float) -> np.ndarray:
     """Coordinate u = x cos α + y sin α along the direction α."""
     return x * math.cos(angle) + y * math.sin(angle)
 
 
 @dataclass(frozen=True)
-class Plane:
+class Plane(_Composable):
     """Tilted plane z = offset + slope_x · x + slope_y · y (the usual sample tilt).
 
     Attributes
@@ -64,7 +79,7 @@ class Plane:
 
 
 @dataclass(frozen=True)
-class Sinusoid:
+class Sinusoid(_Composable):
     """Plane sine wave :math:`z = A \\sin(2\\pi u/\\lambda + \\varphi)`,
     :math:`u = x\\cos\\alpha + y\\sin\\alpha`.
 
@@ -115,7 +130,7 @@ class Sinusoid:
 
 
 @dataclass(frozen=True)
-class Terraces:
+class Terraces(_Composable):
     """Monatomic steps: :math:`z = h \\lfloor (u - u_0)/w \\rfloor`, optionally with edges
     smoothed over ``edge_width`` (a raised-cosine ramp).
 
@@ -148,6 +163,20 @@ class Terraces:
         if e >= w:
             raise ParameterError(f"edge_width: expected < terrace_width = {w}, got {e}")
 
+    @classmethod
+    def monatomic(cls, material: str, terrace_width: float, **kwargs) -> "Terraces":
+        """Monatomic steps of ``material`` (one of :data:`STEP_HEIGHTS`), e.g. ``"si111"``.
+
+        Step heights are the interplanar spacings of the crystal: Si(111) a/√3 = 0.5431/√3 =
+        0.3136 nm (a double-layer step, the one seen on Si(111)); Au(111) a/√3 = 0.4078/√3 =
+        0.2355 nm; graphite (HOPG) c/2 = 0.335 nm, the interlayer distance. Lattice constants
+        of Si, Au and graphite: standard crystallographic values (e.g. Kittel, *Introduction
+        to Solid State Physics*, Tables 1.3–1.4). ``kwargs`` go to the constructor.
+        """
+        if material not in STEP_HEIGHTS:
+            raise ParameterError(f"material: expected one of {', '.join(STEP_HEIGHTS)}, got {material!r}")
+        return cls(step_height=STEP_HEIGHTS[material], terrace_width=terrace_width, **kwargs)
+
     def height(self, x, y) -> np.ndarray:
         """Height (m) at ``(x, y)`` (m)."""
         xa, ya = _xy(x, y)
@@ -163,7 +192,7 @@ class Terraces:
 
 
 @dataclass(frozen=True)
-class StripeGrating:
+class StripeGrating(_Composable):
     """Equidistant stripe grating (seed 004 §4.3): height ``depth`` on a fraction
     ``duty_cycle`` of each period, 0 elsewhere.
 
@@ -198,6 +227,19 @@ class StripeGrating:
         V.real("angle", self.angle)
         V.real("offset", self.offset)
 
+    @classmethod
+    def seed004(cls, **kwargs) -> "StripeGrating":
+        """The calibration grating of seed 004 §4.3 (Fig. 9): equidistant stripes.
+
+        The paper prints neither period nor depth. Six stripe lines cross its 23.6 µm wide
+        spiral image (r_max = 11.8 µm), so the period is about 23.6/6 ≈ 4 µm; the depth,
+        100 nm, is a common calibration-grating height (e.g. the 3 µm-pitch, 20–500 nm
+        TGZ series). Both are our choice; ``kwargs`` override them.
+        """
+        args = {"period": 4.0e-6, "depth": 100e-9, "duty_cycle": 0.5}
+        args.update(kwargs)
+        return cls(**args)
+
     def height(self, x, y) -> np.ndarray:
         """Height (m) at ``(x, y)`` (m)."""
         xa, ya = _xy(x, y)
@@ -206,7 +248,7 @@ class StripeGrating:
 
 
 @dataclass(frozen=True)
-class HexagonalLattice:
+class HexagonalLattice(_Composable):
     """Triangular lattice of bumps seen by STM on graphite (constant a = 0.246 nm).
 
     .. math:: z = \\frac{c}{4.5}\\Big(\\tfrac32 + \\sum_{i=1}^{3}\\cos(\\mathbf k_i\\cdot
@@ -240,6 +282,15 @@ class HexagonalLattice:
         for n in ("angle", "x0", "y0"):
             V.real(n, getattr(self, n))
 
+    @classmethod
+    def hopg(cls, corrugation: float = 30e-12, **kwargs) -> "HexagonalLattice":
+        """Graphite (HOPG) as STM sees it: the triangular lattice of a = 0.246 nm (the in-plane
+        lattice constant of graphite; STM images one of the two sublattices, so the bumps sit
+        on a triangular lattice of that constant) with a corrugation of a few tens of pm
+        (reported values range from about 0.1 to 1 Å, depending on bias, tip and gap; 30 pm
+        by default). ``kwargs``: ``angle``, ``x0``, ``y0``."""
+        return cls(constant=0.246e-9, corrugation=corrugation, **kwargs)
+
     def lattice_vectors(self) -> tuple[np.ndarray, np.ndarray]:
         """The primitive vectors a_1, a_2 (m)."""
         a, b = self.constant, self.angle
@@ -263,7 +314,7 @@ class HexagonalLattice:
 
 
 @dataclass(frozen=True, eq=False)
-class ImageSurface:
+class ImageSurface(_Composable):
     """Surface given as an image (ny, nx) over a physical box, bilinear between pixel centres.
 
     Pixel (k, j) covers ``[x0 + j·dx, x0 + (j+1)·dx] × [y0 + k·dy, y0 + (k+1)·dy]`` with
@@ -321,7 +372,7 @@ class ImageSurface:
 
 
 @dataclass(frozen=True)
-class SurfaceSum:
+class SurfaceSum(_Composable):
     """Sum of surfaces, e.g. a tilted plane + terraces + atomic lattice.
 
     Attributes
@@ -346,6 +397,132 @@ class SurfaceSum:
         for p in self.parts:
             z = z + p.height(xa, ya)
         return z
+
+
+@dataclass(frozen=True, eq=False)
+class RoughSurface(_Composable):
+    """Random Gaussian rough surface with RMS height σ and Gaussian autocorrelation
+
+    .. math:: \\langle z(\\mathbf r) z(\\mathbf r + \\boldsymbol\\rho)\\rangle
+              = \\sigma^2 e^{-\\rho^2/\\xi^2}
+
+    (ξ the correlation length, the 1/e distance), synthesized by filtering seeded white noise
+    with the square root of its spectral density :math:`\\propto e^{-k^2\\xi^2/4}` on a
+    periodic tile of ``extent`` × ``extent`` sampled at ξ/8, scaled to exactly σ, and
+    interpolated bilinearly (periodic outside the tile).
+
+    Attributes
+    ----------
+    rms : float
+        σ (m, >= 0).
+    correlation_length : float
+        ξ (m, > 0).
+    extent : float
+        Side of the periodic tile (m, >= 4 ξ); make it at least the scanned size.
+    seed : int
+        Seed of the noise (>= 0); the same seed gives the same surface.
+    """
+
+    rms: float
+    correlation_length: float
+    extent: float
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        V.nonnegative("rms", self.rms)
+        xi = V.positive("correlation_length", self.correlation_length)
+        ext = V.positive("extent", self.extent)
+        V.integer("seed", self.seed, minimum=0)
+        if ext < 4 * xi:
+            raise ParameterError(f"extent: expected >= 4 correlation lengths ({4 * xi} m), got {ext}")
+        n = int(math.ceil(8 * ext / xi))
+        if n > 4096:
+            raise ParameterError(f"extent: {ext} m at correlation_length {xi} m needs a {n}² tile "
+                                 "(> 4096²); use a longer correlation length or a smaller extent")
+        white = np.random.default_rng(np.random.SeedSequence(self.seed)).standard_normal((n, n))
+        k = 2 * math.pi * np.fft.fftfreq(n, d=ext / n)
+        kk = k[:, None] ** 2 + k[None, :] ** 2
+        z = np.fft.ifft2(np.fft.fft2(white) * np.exp(-kk * xi**2 / 8)).real
+        z -= z.mean()
+        s = z.std()
+        z = z * (self.rms / s) if s > 0 else z
+        z.setflags(write=False)
+        object.__setattr__(self, "_tile", z)
+
+    @property
+    def tile(self) -> np.ndarray:
+        """The periodic tile (n, n) of heights (m), read-only; row index along y."""
+        return self._tile
+
+    def height(self, x, y) -> np.ndarray:
+        """Height (m) at ``(x, y)`` (m), bilinear on the periodic tile."""
+        xa, ya = _xy(x, y)
+        t = self._tile
+        n = t.shape[0]
+        fx = np.mod(xa / (self.extent / n), n)
+        fy = np.mod(ya / (self.extent / n), n)
+        j = np.floor(fx).astype(np.int64) % n
+        k = np.floor(fy).astype(np.int64) % n
+        tx, ty = fx - np.floor(fx), fy - np.floor(fy)
+        j1, k1 = (j + 1) % n, (k + 1) % n
+        return ((1 - ty) * ((1 - tx) * t[k, j] + tx * t[k, j1])
+                + ty * ((1 - tx) * t[k1, j] + tx * t[k1, j1]))
+
+
+@dataclass(frozen=True, eq=False)
+class PointDefects(_Composable):
+    """Point defects: Gaussian bumps (adatoms, h > 0) or pits (vacancies, h < 0)
+
+    .. math:: z = \\sum_i h\\, e^{-|\\mathbf r - \\mathbf r_i|^2 / (2 w^2)}
+
+    Attributes
+    ----------
+    positions : ndarray, shape (m, 2)
+        Defect centres (x, y) (m); stored as a read-only copy.
+    amplitude : float
+        h (m); e.g. -30e-12 for a vacancy on HOPG seen by STM (a dark spot about one
+        corrugation deep), +0.1e-9 for an adsorbate.
+    width : float
+        w (m, > 0), the Gaussian's standard deviation; about one lattice constant for a
+        single-atom defect.
+    """
+
+    positions: np.ndarray
+    amplitude: float
+    width: float
+
+    def __post_init__(self) -> None:
+        p = V.finite_array("positions", self.positions, ndim=2, min_len=1)
+        if p.shape[1] != 2:
+            raise ParameterError(f"positions: expected shape (m, 2), got {p.shape}")
+        p = p.copy()
+        p.setflags(write=False)
+        object.__setattr__(self, "positions", p)
+        V.real("amplitude", self.amplitude)
+        V.positive("width", self.width)
+
+    @classmethod
+    def random(cls, count: int, bounds, amplitude: float, width: float, seed: int = 0) -> "PointDefects":
+        """``count`` defects uniformly at random in ``bounds = (xmin, xmax, ymin, ymax)`` (m)."""
+        n = V.integer("count", count, minimum=1)
+        V.integer("seed", seed, minimum=0)
+        if len(bounds) != 4:
+            raise ParameterError(f"bounds: expected (xmin, xmax, ymin, ymax), got {bounds!r}")
+        xmin, xmax, ymin, ymax = (V.real("bounds", b) for b in bounds)
+        if xmax <= xmin or ymax <= ymin:
+            raise ParameterError(f"bounds: expected xmin < xmax and ymin < ymax, got {tuple(bounds)}")
+        u = np.random.default_rng(np.random.SeedSequence(seed)).uniform(size=(n, 2))
+        pos = np.column_stack([xmin + u[:, 0] * (xmax - xmin), ymin + u[:, 1] * (ymax - ymin)])
+        return cls(positions=pos, amplitude=amplitude, width=width)
+
+    def height(self, x, y) -> np.ndarray:
+        """Height (m) at ``(x, y)`` (m)."""
+        xa, ya = _xy(x, y)
+        z = np.zeros(xa.shape)
+        c = -0.5 / self.width**2
+        for px, py in self.positions:
+            z += np.exp(c * ((xa - px) ** 2 + (ya - py) ** 2))
+        return self.amplitude * z
 
 
 def along_path(surface, path) -> np.ndarray:
