@@ -1,6 +1,7 @@
 """``piezokit run`` end to end, and the scenario loader's errors."""
 
 import json
+from importlib import resources
 
 import pytest
 from typer.testing import CliRunner
@@ -27,14 +28,24 @@ def test_run_single_axis_scenario_writes_the_run_folder(tmp_path):
     assert "tracking.png" in html and "rms_error_nm" in html
 
 
-def test_run_default_scenario_is_the_stm_mimo_raster(tmp_path):
+def test_run_default_scenario_is_stm_imaging_on_a_small_frame(tmp_path):
+    # the default scenario itself takes ~25 s of CPU; a 2.5 nm, 32 px copy runs the same code
+    assert scenarios.DEFAULT == "stm-imaging"
+    text = (resources.files("piezokit.scenarios") / "stm-imaging.toml").read_text()
+    text = text.replace("size = 10e-9", "size = 2.5e-9").replace("pixels = 128", "pixels = 32")
+    text = text.replace("line_rate = 50.0", "line_rate = 100.0").replace("terrace_width = 4e-9", "terrace_width = 1.2e-9")
+    p = tmp_path / "small.toml"
+    p.write_text(text)
     out = tmp_path / "run"
-    r = runner.invoke(app, ["run", "--out", str(out)])
+    r = runner.invoke(app, ["run", str(p), "--out", str(out)])
     assert r.exit_code == 0, r.output
-    for f in ("metrics.json", "signals.h5", "report.html", "scan.png", "topography.png", "topography.gwy"):
+    for f in ("metrics.json", "signals.h5", "report.html", "images.png", "profile.png", "artefacts.png",
+              "topography.gwy", "topography_II.gsf", "topography_III.gsf"):
         assert (out / f).exists(), f
     m = json.loads((out / "metrics.json").read_text())
-    assert m["case"] == "III" and m["trajectory"] == "raster" and m["mae_x_pct"] < 1.0
+    # the SISO loop's tip path does not depend on z, so its image is exact up to the loop's own errors
+    assert m["II_path_mismatch_pm"] == 0.0
+    assert abs(m["II_lattice_error_pct"]) < 1.0 and m["II_correlation_levelled"] > 0.9
 
 
 def test_unknown_scenario_lists_valid_names():

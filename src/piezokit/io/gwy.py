@@ -7,7 +7,8 @@ Layout written (readable by Gwyddion and by :func:`load_gwy`), for channel numbe
 - ``/N/data/title``  channel title (the key of the ``images`` dict);
 - ``/N/mask``        present only when the image has NaN (empty) cells: 1 on those cells,
   whose data values are written as the mean of the finite cells (Gwyddion does not take NaN);
-- ``/N/meta``        GwyContainer of strings: ``coverage`` and ``source = piezokit``.
+- ``/N/meta``        GwyContainer of strings: ``coverage``, ``source = piezokit`` and the scan
+  metadata (the image's ``meta`` and the ``meta`` argument: line rate, set-point, ...).
 
 Row 0 of the data is at y0, as in :class:`piezokit.scan.imaging.ScanImage`.
 """
@@ -23,7 +24,8 @@ from piezokit.errors import DataError, ParameterError
 from piezokit.scan.imaging import ScanImage
 
 
-def save_gwy(path, images: "dict[str, ScanImage] | ScanImage", title: str = "Height") -> Path:
+def save_gwy(path, images: "dict[str, ScanImage] | ScanImage", title: str = "Height",
+             meta: dict | None = None) -> Path:
     """Write one or more images as channels of a Gwyddion file.
 
     Parameters
@@ -34,6 +36,9 @@ def save_gwy(path, images: "dict[str, ScanImage] | ScanImage", title: str = "Hei
         Channels, in order; the dict keys are the channel titles.
     title : str
         Title of the channel when ``images`` is a single ScanImage.
+    meta : dict of str to str, optional
+        Scan metadata (line rate, set-point, ...) stored in every channel's ``/N/meta``,
+        merged over each image's own ``meta``.
 
     Returns
     -------
@@ -67,8 +72,13 @@ def save_gwy(path, images: "dict[str, ScanImage] | ScanImage", title: str = "Hei
             container[f"/{n}/mask"] = GwyDataField(
                 empty.astype(np.float64), xreal=float(img.xreal), yreal=float(img.yreal),
                 xoff=float(img.x0), yoff=float(img.y0), si_unit_xy=img.units_xy, si_unit_z="")
-        container[f"/{n}/meta"] = GwyContainer({"coverage": repr(float(img.coverage)), "source": "piezokit"},
-                                               typecodes={"coverage": "s", "source": "s"})
+        m = dict(img.meta or {})
+        m.update(meta or {})
+        for k, v in m.items():
+            if not isinstance(k, str) or not isinstance(v, str):
+                raise ParameterError(f"meta: expected str keys and values, got {k!r}: {v!r}")
+        m.update({"coverage": repr(float(img.coverage)), "source": "piezokit"})
+        container[f"/{n}/meta"] = GwyContainer(m, typecodes={k: "s" for k in m})
     out = Path(os.fspath(path))
     with open(out, "wb") as f:
         container.tofile(f)
@@ -103,6 +113,7 @@ def load_gwy(path) -> dict[str, ScanImage]:
             data[masked] = np.nan
         meta = obj.get(f"/{n}/meta") or {}
         coverage = float(meta["coverage"]) if "coverage" in meta else float(1.0 - masked.mean())
+        extra = {str(k): str(v) for k, v in dict(meta).items() if k not in ("coverage", "source")}
         uxy = field.si_unit_xy.unitstr if field.si_unit_xy is not None else ""
         uz = field.si_unit_z.unitstr if field.si_unit_z is not None else ""
         name = str(obj.get(f"/{n}/data/title", f"Channel {n}"))
@@ -110,7 +121,7 @@ def load_gwy(path) -> dict[str, ScanImage]:
             name = f"{name} ({n})"
         out[name] = ScanImage(data=data, xreal=float(field.xreal), yreal=float(field.yreal),
                               x0=float(field.xoff), y0=float(field.yoff), units_xy=uxy, units_z=uz,
-                              coverage=min(max(coverage, 0.0), 1.0))
+                              coverage=min(max(coverage, 0.0), 1.0), meta=extra or None)
     if not out:
         raise DataError(f"path: {str(p)!r} holds no data channel")
     return out

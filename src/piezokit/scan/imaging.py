@@ -26,7 +26,7 @@ from piezokit import _validate as V
 from piezokit.errors import DataError, ParameterError
 from piezokit.scan import _imaging_kernel as _k
 
-FILL_METHODS = ("none", "idw", "nearest", "linear", "cubic")
+FILL_METHODS = ("none", "idw", "nearest", "linear", "cubic", "laplace", "biharmonic")
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,8 @@ class ScanImage:
         Share of the cells that held at least one sample, in [0, 1].
     counts : ndarray of int64, shape (ny, nx), optional
         Samples per cell, when the image comes from a reconstruction.
+    meta : dict of str to str, optional
+        Scan metadata (line rate, set-point, ...) written to and read from ``.gwy``/``.gsf``.
     """
 
     data: np.ndarray
@@ -122,8 +124,14 @@ class ScanImage:
     units_z: str = "m"
     coverage: float = 1.0
     counts: np.ndarray | None = None
+    meta: dict | None = None
 
     def __post_init__(self) -> None:
+        if self.meta is not None:
+            if not isinstance(self.meta, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                          for k, v in self.meta.items()):
+                raise ParameterError(f"meta: expected a dict of str to str, got {self.meta!r}")
+            object.__setattr__(self, "meta", dict(self.meta))
         try:
             d = np.ascontiguousarray(self.data, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -211,7 +219,8 @@ def fill_empty(data: np.ndarray, grid: Grid, method: str = "idw", neighbours: in
         ``"idw"``: :math:`\\hat z = \\sum w_i z_i / \\sum w_i`, :math:`w_i = d_i^{-p}` over the
         ``neighbours`` nearest filled cells; ``"nearest"``, ``"linear"``, ``"cubic"``:
         :func:`scipy.interpolate.griddata` (linear and cubic fall back to nearest outside the
-        convex hull of the filled cells); ``"none"``: return a copy.
+        convex hull of the filled cells); ``"laplace"``, ``"biharmonic"``: the smooth
+        interpolants of :func:`piezokit.scan.inpaint.inpaint`; ``"none"``: return a copy.
     neighbours : int
         Number of neighbours for ``"idw"`` (>= 1).
     power : float
@@ -227,6 +236,10 @@ def fill_empty(data: np.ndarray, grid: Grid, method: str = "idw", neighbours: in
         return out
     if empty.all():
         raise DataError("data: no cell holds a sample, nothing to fill from")
+    if method in ("laplace", "biharmonic"):
+        from piezokit.scan.inpaint import inpaint
+
+        return inpaint(out, grid.dx, grid.dy, method)
     gx, gy = grid.mesh()
     src = np.column_stack([gx[~empty], gy[~empty]])
     dst = np.column_stack([gx[empty], gy[empty]])

@@ -177,6 +177,17 @@ class Terraces(_Composable):
             raise ParameterError(f"material: expected one of {', '.join(STEP_HEIGHTS)}, got {material!r}")
         return cls(step_height=STEP_HEIGHTS[material], terrace_width=terrace_width, **kwargs)
 
+    def index(self, x, y) -> np.ndarray:
+        """Terrace number :math:`\\lfloor (u - u_0)/w \\rfloor` at ``(x, y)`` (float array)."""
+        xa, ya = _xy(x, y)
+        return np.floor((_along(xa, ya, self.angle) - self.offset) / self.terrace_width)
+
+    def edge_distance(self, x, y) -> np.ndarray:
+        """Distance (m) from ``(x, y)`` to the nearest step edge."""
+        xa, ya = _xy(x, y)
+        q = (_along(xa, ya, self.angle) - self.offset) / self.terrace_width
+        return np.abs(q - np.round(q)) * self.terrace_width
+
     def height(self, x, y) -> np.ndarray:
         """Height (m) at ``(x, y)`` (m)."""
         xa, ya = _xy(x, y)

@@ -21,9 +21,10 @@ from piezokit.errors import ParameterError, ScenarioError
 MODELS = {
     "single_axis": "piezokit.cases.single_axis",
     "stm": "piezokit.cases.stm.scenario",
+    "stm_imaging": "piezokit.cases.stm.imaging",
 }
 
-DEFAULT = "stm-raster-mimo"
+DEFAULT = "stm-imaging"
 
 
 def builtin_names() -> list[str]:

@@ -1,0 +1,258 @@
+"""Constant-current STM imaging of a real sample with the seed 000 microscope: the default run.
+
+``piezokit run`` (scenario ``stm-imaging``) images graphite (HOPG): its triangular atomic
+lattice (a = 0.246 nm), monatomic steps (0.335 nm) and a few vacancies, over a 10 nm × 10 nm
+frame of 128 × 128 pixels, once with the SISO and once with the MIMO H∞ controller of seed 000,
+both with the cross-couplings on (cases II and III). The report shows both images beside the
+true surface, a line profile across a step and the image metrics of
+:mod:`piezokit.scan.metrics`.
+
+Why 10 nm and not 20 nm: the lattice's row spacing along x is a = 0.246 nm; 128 pixels over
+20 nm are 0.156 nm each, fewer than two per period, so the lattice would alias. 10 nm gives
+0.078 nm pixels (3.1 per period).
+
+The surface is seen where the tip *is*, not where it is asked to be: the engine takes z_S(t)
+as a precomputed source, so each image is simulated twice. Pass 1 (plant step
+``sim.dt_path``) evaluates the surface under the reference path and gives the tip's x–y
+path; pass 2 (step ``sim.dt``) evaluates it under that path. With a SISO controller the x–y
+loops do not see z, so the pass-1 path is exact; with the MIMO controller z feeds back into
+x–y, and ``path_mismatch_pm`` reports how far the pass-2 tip path is from the pass-1 one.
+
+The image is the z-piezo displacement z_zp (the calibrated z channel), placed at the
+*measured* positions (capacitive sensor output / sensor gain), one image row per trace line.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from piezokit import _validate as V
+from piezokit import scan
+from piezokit.cases.runfolder import RunSummary, write_run_folder
+from piezokit.cases.stm.designs import designs
+from piezokit.cases.stm.scenario import CASES, PlantSettings
+from piezokit.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class ImagingSim:
+    """``dt``: plant step of the image pass (s); ``dt_path``: plant step of the pass that finds
+    the tip path (s); ``settle``: time at the start point before the scan (s); ``log_every``:
+    logging period of the image pass (steps); ``seed`` of the noise."""
+
+    dt: float = 2e-6
+    dt_path: float = 2e-6
+    settle: float = 0.02
+    log_every: int = 5
+    seed: int = 0
+
+    def __post_init__(self):
+        V.positive("dt", self.dt)
+        V.positive("dt_path", self.dt_path)
+        V.nonnegative("settle", self.settle)
+        V.integer("log_every", self.log_every, minimum=1)
+        V.integer("seed", self.seed, minimum=0)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The raster: ``size`` × ``size`` (m) centred on the origin, ``pixels`` lines of ``pixels``
+    columns, ``line_rate`` (Hz, one trace + retrace per period), ``turnaround`` (fraction of
+    the line period in each smoothed x reversal)."""
+
+    size: float = 10e-9
+    pixels: int = 128
+    line_rate: float = 50.0
+    turnaround: float = 0.1
+
+    def __post_init__(self):
+        V.positive("size", self.size)
+        V.integer("pixels", self.pixels, minimum=8)
+        V.positive("line_rate", self.line_rate)
+        V.in_range("turnaround", self.turnaround, 0.0, 0.45)
+
+    def raster(self) -> scan.Raster:
+        """The :class:`~piezokit.scan.Raster`; line k is centred in image row k."""
+        dy = self.size / self.pixels
+        return scan.Raster(width=self.size, height=self.size - dy, lines=self.pixels,
+                           line_rate=self.line_rate, turnaround=self.turnaround,
+                           x0=-self.size / 2, y0=-self.size / 2 + dy / 2)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """The sample: ``lattice_corrugation`` (m) and ``lattice_angle`` (rad) of the HOPG lattice;
+    monatomic steps of ``step_material`` (``hopg``, ``si111``, ``au111``) every
+    ``terrace_width`` (m) across the direction ``step_angle`` (rad), edges ``step_edge`` wide
+    (m); ``defects`` vacancies of depth ``defect_depth`` (m) and width ``defect_width`` (m,
+    Gaussian σ) placed with ``seed``; and a sample tilt ``tilt_x``, ``tilt_y`` (m/m)."""
+
+    lattice_corrugation: float = 30e-12
+    lattice_angle: float = 0.2
+    step_material: str = "hopg"
+    terrace_width: float = 4e-9
+    step_angle: float = 0.3
+    step_edge: float = 0.3e-9
+    defects: int = 4
+    defect_depth: float = 40e-12
+    defect_width: float = 0.2e-9
+    tilt_x: float = 0.0
+    tilt_y: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        V.nonnegative("lattice_corrugation", self.lattice_corrugation)
+        V.real("lattice_angle", self.lattice_angle)
+        if self.step_material not in scan.STEP_HEIGHTS:
+            raise ParameterError(f"step_material: expected one of {', '.join(scan.STEP_HEIGHTS)}, "
+                                 f"got {self.step_material!r}")
+        V.positive("terrace_width", self.terrace_width)
+        V.real("step_angle", self.step_angle)
+        V.nonnegative("step_edge", self.step_edge)
+        V.integer("defects", self.defects, minimum=0)
+        V.nonnegative("defect_depth", self.defect_depth)
+        V.positive("defect_width", self.defect_width)
+        V.real("tilt_x", self.tilt_x)
+        V.real("tilt_y", self.tilt_y)
+        V.integer("seed", self.seed, minimum=0)
+
+    def lattice(self) -> scan.HexagonalLattice:
+        """The atomic lattice alone."""
+        return scan.HexagonalLattice.hopg(corrugation=self.lattice_corrugation, angle=self.lattice_angle)
+
+    def terraces(self, size: float) -> scan.Terraces:
+        """The steps, the first one a quarter of the frame left of its centre."""
+        return scan.Terraces.monatomic(self.step_material, self.terrace_width, angle=self.step_angle,
+                                       offset=-size / 4, edge_width=min(self.step_edge, 0.5 * self.terrace_width))
+
+    def surface(self, size: float):
+        """The whole surface over a ``size`` frame centred on the origin."""
+        parts = [self.lattice(), self.terraces(size)]
+        if self.defects:
+            h = size / 2 * 0.9
+            parts.append(scan.PointDefects.random(self.defects, (-h, h, -h, h), -self.defect_depth,
+                                                  self.defect_width, seed=self.seed))
+        if self.tilt_x or self.tilt_y:
+            parts.append(scan.Plane(slope_x=self.tilt_x, slope_y=self.tilt_y))
+        return scan.SurfaceSum(parts=tuple(parts))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """STM imaging (sections as in ``stm-imaging.toml``); ``cases``: which seed 000 cases to
+    image (I: SISO without couplings, II: SISO with, III: MIMO with)."""
+
+    title: str = "STM constant-current image of HOPG with steps: SISO vs MIMO H-infinity"
+    cases: list[str] = field(default_factory=lambda: ["II", "III"])
+    sim: ImagingSim = field(default_factory=ImagingSim)
+    plant: PlantSettings = field(default_factory=PlantSettings)
+    frame: Frame = field(default_factory=Frame)
+    sample: Sample = field(default_factory=Sample)
+
+    def __post_init__(self):
+        if not self.cases or any(c not in CASES for c in self.cases) or len(set(self.cases)) != len(self.cases):
+            raise ParameterError(f"cases: expected distinct entries of {', '.join(CASES)}, got {self.cases!r}")
+
+
+@dataclass(frozen=True)
+class CaseImage:
+    """One simulated image: the case, its images, the logged result and run figures."""
+
+    case: str
+    height: scan.ScanImage
+    retrace: scan.ScanImage
+    result: object
+    path_mismatch: float
+    cpu_s: float
+    wall_s: float
+
+
+def _simulate(model, K, dt, surface_fn, traj, settle, seed, log_every):
+    from piezokit.cases.stm.model import build_diagram
+
+    def pos_ref(t):
+        x, y = traj.reference(t - settle)
+        return np.column_stack([x, y])
+
+    d = build_diagram(model, K, dt, surface=surface_fn, pos_ref=pos_ref)
+    return d.build().simulate(settle + traj.duration, seed=seed, log_every=log_every)
+
+
+def image_case(sc: Scenario, case: str, surface) -> CaseImage:
+    """Simulate one case (two passes, see the module docstring) and reconstruct its images."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    kind, coupled = CASES[case]
+    mdl = sc.plant.model(coupled)
+    K = designs(sc.plant.coupling, sc.plant.frequency_unit).controller(kind)
+    traj = sc.frame.raster()
+    ts = sc.sim.settle
+
+    def under_reference(t):
+        return surface.height(*traj.reference(t - ts))
+
+    p1 = _simulate(mdl, K, sc.sim.dt_path, under_reference, traj, ts, sc.sim.seed, sc.sim.log_every)
+    t1, x1, y1 = p1.time, p1["x"], p1["y"]
+
+    def under_tip(t):
+        return surface.height(np.interp(t, t1, x1), np.interp(t, t1, y1))
+
+    res = _simulate(mdl, K, sc.sim.dt, under_tip, traj, ts, sc.sim.seed, sc.sim.log_every)
+    mismatch = float(np.sqrt(np.mean((np.interp(res.time, t1, x1) - res["x"]) ** 2
+                                     + (np.interp(res.time, t1, y1) - res["y"]) ** 2)))
+    height, retrace = raster_images(res, traj, mdl, ts, sc.frame.pixels)
+    return CaseImage(case, height, retrace, res, mismatch, time.process_time() - c0, time.perf_counter() - w0)
+
+
+def raster_images(res, traj, mdl, settle: float, pixels: int) -> tuple[scan.ScanImage, scan.ScanImage]:
+    """Trace and retrace images of z_zp at the measured x (sensor output / gain), mean removed."""
+    win = res.time >= settle - 1e-12
+    path = traj.sample(res.time[win] - settle)
+    x_meas = res["v_x"][win] / mdl.sensor_gain
+    z = res["z_zp"][win]
+    imgs = scan.reconstruct_raster(traj, path, z - z.mean(), pixels, x=x_meas, fill="nearest")
+    return imgs.trace, imgs.retrace
+
+
+def run(sc: Scenario, out_dir: Path) -> RunSummary:
+    """Image the sample with every case of the scenario and write the run folder."""
+    from piezokit.cases.stm import imaging_report as R
+    from piezokit.io.gwy import save_gwy
+    from piezokit.io.gsf import save_gsf
+
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    surface = sc.sample.surface(sc.frame.size)
+    images = [image_case(sc, c, surface) for c in sc.cases]
+    truth = scan.surface_image(surface, images[0].height.grid)
+    metrics = R.image_metrics(sc, images, truth)
+    meta = {"instrument": "piezokit STM (seed 000 model)", "mode": "constant current",
+            "line_rate_hz": f"{sc.frame.line_rate:g}", "pixels": f"{sc.frame.pixels}",
+            "setpoint_A": "5e-10", "channel": "z piezo displacement z_zp"}
+    channels = {"True surface": truth}
+    for im in images:
+        channels[f"Height, case {im.case} ({CASES[im.case][0].upper()})"] = im.height
+    extra = (save_gwy(out_dir / "topography.gwy", channels, meta=meta),)
+    for im in images:
+        extra += (save_gsf(out_dir / f"topography_{im.case}.gsf", im.height,
+                           title=f"Height, case {im.case}", meta=meta),)
+    figs = R.figures(sc, images, truth, out_dir)
+    metrics["wall_s"] = time.perf_counter() - t0
+    rep = R.report(sc, images, metrics, figs)
+    main = images[-1]
+    return write_run_folder(out_dir, metrics, main.result, rep, extra_files=extra)
+
+
+def default_line_rate_note(frame: Frame) -> str:
+    """One sentence on what the line rate means for the sample (sweep speed, lattice frequency)."""
+    v = frame.raster().sweep_speed
+    f_lat = v / 0.246e-9
+    return (f"{frame.line_rate:g} lines/s (trace + retrace), sweep speed {v * 1e9:.0f} nm/s, so the lattice "
+            f"passes under the tip at {f_lat / 1e3:.1f} kHz; {frame.pixels / frame.line_rate:.1f} s per frame")
+
+
