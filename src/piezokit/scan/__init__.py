@@ -15,7 +15,11 @@ from piezokit.scan.imaging import (
     rms,
     surface_image,
 )
-from piezokit.scan.metrics import ImageComparison, compare_images
+from piezokit.scan.drift import Drift, DriftEstimate, correct_drift, crossing_pairs, height_seen
+from piezokit.scan.inpaint import inpaint
+from piezokit.scan.metrics import (ImageComparison, LatticeFit, compare_images, level_standard, levelled_comparison,
+                                   measure_lattice, step_height)
+from piezokit.scan.tip import tip_dilation, tip_profile, tip_surface
 from piezokit.scan.render import render_image_png, render_path_png
 from piezokit.scan.surfaces import (
     HexagonalLattice,
@@ -35,7 +39,9 @@ from piezokit.scan.trajectories import Lissajous, Raster, ScanPath, Spiral, path
 __all__ = [
     "Grid", "RasterImages", "ScanImage", "fill_empty", "level_lines", "level_plane", "reconstruct",
     "reconstruct_raster", "rms", "surface_image",
-    "ImageComparison", "compare_images",
+    "Drift", "DriftEstimate", "correct_drift", "crossing_pairs", "height_seen", "inpaint",
+    "ImageComparison", "LatticeFit", "compare_images", "level_standard", "levelled_comparison", "measure_lattice",
+    "step_height", "tip_dilation", "tip_profile", "tip_surface",
     "render_image_png", "render_path_png",
     "HexagonalLattice", "ImageSurface", "Plane", "PointDefects", "RoughSurface", "STEP_HEIGHTS", "Sinusoid", "StripeGrating", "SurfaceSum", "Terraces",
     "along_path",
