@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from piezokit.errors import DataError, ParameterError
-from piezokit.scan import (Grid, HexagonalLattice, Lissajous, Raster, RoughSurface, StripeGrating, reconstruct,
-                           surface_image)
+from piezokit.scan import (Grid, HexagonalLattice, Lissajous, Raster, RoughSurface, StripeGrating, SurfaceSum,
+                           reconstruct, surface_image)
 from piezokit.scan.drift import Drift, correct_drift, crossing_pairs, height_seen
 from piezokit.scan.tip import tip_dilation, tip_profile, tip_surface
 
-SURF = RoughSurface(rms=0.1e-9, correlation_length=1.0e-9, extent=12e-9, seed=4) + HexagonalLattice.hopg()
+SURF = SurfaceSum((RoughSurface(rms=0.1e-9, correlation_length=1.0e-9, extent=12e-9, seed=4), HexagonalLattice.hopg()))
 GRID = Grid(nx=64, ny=64, xreal=10e-9, yreal=10e-9, x0=-5e-9, y0=-5e-9)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from piezokit.errors import DataError, ParameterError
-from piezokit.scan import (Grid, HexagonalLattice, Plane, Raster, ScanImage, Terraces, along_path,
+from piezokit.scan import (Grid, HexagonalLattice, Plane, Raster, ScanImage, SurfaceSum, Terraces, along_path,
                            reconstruct_raster, surface_image)
 from piezokit.scan.metrics import (level_standard, levelled_comparison, measure_lattice, step_height)
 
@@ -17,7 +17,7 @@ GRID = Grid(nx=128, ny=128, xreal=10e-9, yreal=10e-9, x0=-5e-9, y0=-5e-9)
 def test_lattice_constant_and_angle_measured_back_within_one_percent(constant, angle):
     lat = HexagonalLattice(constant=constant, corrugation=30e-12, angle=angle, x0=0.1e-9)
     steps = Terraces.monatomic("hopg", 4e-9, angle=0.3, edge_width=0.3e-9)
-    img = surface_image(lat + steps + Plane(slope_x=0.01), GRID)
+    img = surface_image(SurfaceSum((lat, steps, Plane(slope_x=0.01))), GRID)
     fit = measure_lattice(img, 0.246e-9)
     assert fit.constant == pytest.approx(constant, rel=0.01)
     assert abs((fit.angle - angle + math.pi / 6) % (math.pi / 3) - math.pi / 6) < math.radians(0.5)
@@ -44,7 +44,7 @@ def test_lattice_needs_two_pixels_per_row():
 
 def test_step_height_fit_recovers_the_step_under_a_tilt():
     ter = Terraces.monatomic("si111", 3e-9, angle=-0.4, offset=0.2e-9)
-    img = surface_image(ter + Plane(offset=1e-9, slope_x=0.02, slope_y=-0.01) + HexagonalLattice.hopg(), GRID)
+    img = surface_image(SurfaceSum((ter, Plane(offset=1e-9, slope_x=0.02, slope_y=-0.01), HexagonalLattice.hopg())), GRID)
     gx, gy = GRID.mesh()
     h = step_height(img, ter.index(gx, gy))
     assert h == pytest.approx(0.3136e-9, abs=3e-12)
@@ -63,7 +63,7 @@ def test_standard_levelling_removes_plane_and_line_offsets():
 def test_perfect_tracker_reproduces_the_surface_within_interpolation_error():
     # a tip that follows the reference exactly: the image differs from the surface only by the
     # cell averaging of the raster (bounded by the slope times the pixel, |grad z| dx / sqrt(12))
-    surf = HexagonalLattice.hopg(angle=0.2) + Terraces.monatomic("hopg", 4e-9, angle=0.3, edge_width=0.3e-9)
+    surf = SurfaceSum((HexagonalLattice.hopg(angle=0.2), Terraces.monatomic("hopg", 4e-9, angle=0.3, edge_width=0.3e-9)))
     dy = 10e-9 / 128
     r = Raster(width=10e-9, height=10e-9 - dy, lines=128, line_rate=50.0, turnaround=0.1, x0=-5e-9,
                y0=-5e-9 + dy / 2)
@@ -99,7 +99,7 @@ def test_inpaint_is_exact_on_known_cells_and_on_a_plane():
 
 
 def test_lissajous_at_half_coverage_beats_nearest_neighbour():
-    surf = RoughSurface(rms=0.1e-9, correlation_length=0.8e-9, extent=12e-9, seed=4) + HexagonalLattice.hopg()
+    surf = SurfaceSum((RoughSurface(rms=0.1e-9, correlation_length=0.8e-9, extent=12e-9, seed=4), HexagonalLattice.hopg()))
     grid = Grid(nx=64, ny=64, xreal=10e-9, yreal=10e-9, x0=-5e-9, y0=-5e-9)
     liss = Lissajous.for_coverage(10e-9, 10e-9, 1.0, 64, coverage=0.5)
     p = liss.sample(liss.time_grid(2e-6))

@@ -117,12 +117,12 @@ def test_monatomic_step_heights_from_the_lattice_constants():
         Terraces.monatomic("cu100", 5e-9)
 
 
-def test_surfaces_compose_with_plus_into_one_flat_sum():
+def test_real_sample_composes_as_a_sum():
     a, b, c = Plane(offset=1e-9), HexagonalLattice.hopg(), Terraces.monatomic("hopg", 4e-9)
-    s = a + b + c
-    assert isinstance(s, SurfaceSum) and s.parts == (a, b, c)
+    d = PointDefects.random(3, (0, 1e-8, 0, 1e-8), amplitude=-3e-11, width=2e-10, seed=2)
+    s = SurfaceSum((a, b, c, d))
     x, y = rng.uniform(0, 1e-8, 50), rng.uniform(0, 1e-8, 50)
-    np.testing.assert_allclose(s.height(x, y), a.height(x, y) + b.height(x, y) + c.height(x, y))
+    np.testing.assert_allclose(s.height(x, y), a.height(x, y) + b.height(x, y) + c.height(x, y) + d.height(x, y))
 
 
 def test_rough_surface_rms_correlation_and_seed():

@@ -36,24 +36,13 @@ def _xy(x, y) -> tuple[np.ndarray, np.ndarray]:
     return xa, ya
 
 
-class _Composable:
-    """Mixin: ``a + b`` of two surfaces is their :class:`SurfaceSum` (flattened)."""
-
-    def __add__(self, other):
-        if not callable(getattr(other, "height", None)):
-            return NotImplemented
-        left = self.parts if isinstance(self, SurfaceSum) else (self,)
-        right = other.parts if isinstance(other, SurfaceSum) else (other,)
-        return SurfaceSum(parts=left + right)
-
-
 def _along(x: np.ndarray, y: np.ndarray, angle: float) -> np.ndarray:
     """Coordinate u = x cos α + y sin α along the direction α."""
     return x * math.cos(angle) + y * math.sin(angle)
 
 
 @dataclass(frozen=True)
-class Plane(_Composable):
+class Plane:
     """Tilted plane z = offset + slope_x · x + slope_y · y (the usual sample tilt).
 
     Attributes
@@ -79,7 +68,7 @@ class Plane(_Composable):
 
 
 @dataclass(frozen=True)
-class Sinusoid(_Composable):
+class Sinusoid:
     """Plane sine wave :math:`z = A \\sin(2\\pi u/\\lambda + \\varphi)`,
     :math:`u = x\\cos\\alpha + y\\sin\\alpha`.
 
@@ -130,7 +119,7 @@ class Sinusoid(_Composable):
 
 
 @dataclass(frozen=True)
-class Terraces(_Composable):
+class Terraces:
     """Monatomic steps: :math:`z = h \\lfloor (u - u_0)/w \\rfloor`, optionally with edges
     smoothed over ``edge_width`` (a raised-cosine ramp).
 
@@ -203,7 +192,7 @@ class Terraces(_Composable):
 
 
 @dataclass(frozen=True)
-class StripeGrating(_Composable):
+class StripeGrating:
     """Equidistant stripe grating (seed 004 §4.3): height ``depth`` on a fraction
     ``duty_cycle`` of each period, 0 elsewhere.
 
@@ -259,7 +248,7 @@ class StripeGrating(_Composable):
 
 
 @dataclass(frozen=True)
-class HexagonalLattice(_Composable):
+class HexagonalLattice:
     """Triangular lattice of bumps seen by STM on graphite (constant a = 0.246 nm).
 
     .. math:: z = \\frac{c}{4.5}\\Big(\\tfrac32 + \\sum_{i=1}^{3}\\cos(\\mathbf k_i\\cdot
@@ -325,7 +314,7 @@ class HexagonalLattice(_Composable):
 
 
 @dataclass(frozen=True, eq=False)
-class ImageSurface(_Composable):
+class ImageSurface:
     """Surface given as an image (ny, nx) over a physical box, bilinear between pixel centres.
 
     Pixel (k, j) covers ``[x0 + j·dx, x0 + (j+1)·dx] × [y0 + k·dy, y0 + (k+1)·dy]`` with
@@ -383,7 +372,7 @@ class ImageSurface(_Composable):
 
 
 @dataclass(frozen=True)
-class SurfaceSum(_Composable):
+class SurfaceSum:
     """Sum of surfaces, e.g. a tilted plane + terraces + atomic lattice.
 
     Attributes
@@ -411,7 +400,7 @@ class SurfaceSum(_Composable):
 
 
 @dataclass(frozen=True, eq=False)
-class RoughSurface(_Composable):
+class RoughSurface:
     """Random Gaussian rough surface with RMS height σ and Gaussian autocorrelation
 
     .. math:: \\langle z(\\mathbf r) z(\\mathbf r + \\boldsymbol\\rho)\\rangle
@@ -481,7 +470,7 @@ class RoughSurface(_Composable):
 
 
 @dataclass(frozen=True, eq=False)
-class PointDefects(_Composable):
+class PointDefects:
     """Point defects: Gaussian bumps (adatoms, h > 0) or pits (vacancies, h < 0)
 
     .. math:: z = \\sum_i h\\, e^{-|\\mathbf r - \\mathbf r_i|^2 / (2 w^2)}

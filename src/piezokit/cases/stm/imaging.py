@@ -35,7 +35,7 @@ from piezokit import _validate as V
 from piezokit import scan
 from piezokit.cases.runfolder import RunSummary, write_run_folder
 from piezokit.cases.stm.designs import designs
-from piezokit.cases.stm.scenario import CASES, PlantSettings
+from piezokit.cases.stm.scenario import CASES, TRAJECTORIES, PlantSettings
 from piezokit.errors import ParameterError
 
 
@@ -69,12 +69,43 @@ class Frame:
     pixels: int = 128
     line_rate: float = 50.0
     turnaround: float = 0.1
+    lissajous_coverage: float = 0.95
+    spiral_turns: float = 64.0
+    fill: str = "biharmonic"
 
     def __post_init__(self):
         V.positive("size", self.size)
         V.integer("pixels", self.pixels, minimum=8)
         V.positive("line_rate", self.line_rate)
         V.in_range("turnaround", self.turnaround, 0.0, 0.45)
+        V.in_range("lissajous_coverage", self.lissajous_coverage, 0.05, 0.995)
+        V.positive("spiral_turns", self.spiral_turns)
+        if self.fill not in scan.imaging.FILL_METHODS or self.fill == "none":
+            raise ParameterError(f"fill: expected one of {', '.join(scan.imaging.FILL_METHODS[1:])}, got {self.fill!r}")
+
+    @property
+    def duration(self) -> float:
+        """Frame time of the raster (s); the spiral and Lissajous scans take the same time."""
+        return self.pixels / self.line_rate
+
+    def grid(self) -> scan.Grid:
+        """The image grid: ``pixels`` × ``pixels`` over the frame."""
+        h = self.size / 2
+        return scan.Grid(nx=self.pixels, ny=self.pixels, xreal=self.size, yreal=self.size, x0=-h, y0=-h)
+
+    def trajectory(self, kind: str):
+        """The scan of ``kind`` (``raster``, ``spiral``, ``lissajous``) over the frame, all of one
+        duration: the Lissajous path is the one of :meth:`Lissajous.for_coverage` reaching
+        ``lissajous_coverage`` of the pixels; the spiral has ``spiral_turns`` at constant
+        linear velocity over the inscribed disc."""
+        if kind == "raster":
+            return self.raster()
+        if kind == "lissajous":
+            return scan.Lissajous.for_coverage(self.size, self.size, self.duration, self.pixels,
+                                               coverage=self.lissajous_coverage)
+        if kind == "spiral":
+            return scan.Spiral(radius=self.size / 2, turns=self.spiral_turns, duration=self.duration, timing="clv")
+        raise ParameterError(f"trajectory: expected one of {', '.join(TRAJECTORIES)}, got {kind!r}")
 
     def raster(self) -> scan.Raster:
         """The :class:`~piezokit.scan.Raster`; line k is centred in image row k."""
@@ -149,6 +180,7 @@ class Scenario:
 
     title: str = "STM constant-current image of HOPG with steps: SISO vs MIMO H-infinity"
     cases: list[str] = field(default_factory=lambda: ["II", "III"])
+    trajectories: list[str] = field(default_factory=lambda: ["raster"])
     sim: ImagingSim = field(default_factory=ImagingSim)
     plant: PlantSettings = field(default_factory=PlantSettings)
     frame: Frame = field(default_factory=Frame)
@@ -157,19 +189,70 @@ class Scenario:
     def __post_init__(self):
         if not self.cases or any(c not in CASES for c in self.cases) or len(set(self.cases)) != len(self.cases):
             raise ParameterError(f"cases: expected distinct entries of {', '.join(CASES)}, got {self.cases!r}")
+        if (not self.trajectories or any(t not in TRAJECTORIES for t in self.trajectories)
+                or len(set(self.trajectories)) != len(self.trajectories)):
+            raise ParameterError(f"trajectories: expected distinct entries of {', '.join(TRAJECTORIES)}, "
+                                 f"got {self.trajectories!r}")
+
+    def runs(self) -> list[tuple[str, str]]:
+        """Every (case, trajectory) imaged, cases outermost."""
+        return [(c, t) for c in self.cases for t in self.trajectories]
 
 
 @dataclass(frozen=True)
 class CaseImage:
-    """One simulated image: the case, its images, the logged result and run figures."""
+    """One simulated image.
+
+    Attributes
+    ----------
+    case, trajectory : str
+        Seed 000 case and scan kind.
+    height : ScanImage
+        z_zp image (m, mean removed): raster trace, or the samples of a spiral/Lissajous scan
+        binned at their measured positions and the empty cells filled.
+    retrace : ScanImage or None
+        The raster retrace (None for other scans).
+    result : SimulationResult
+        Pass 2 (the image pass).
+    scan : object
+        The trajectory.
+    path_mismatch : float
+        RMS distance (m) of the pass-2 tip path from the pass-1 path it was imaged along.
+    cpu_s, wall_s : float
+        Simulation time of both passes (s).
+    """
 
     case: str
+    trajectory: str
     height: scan.ScanImage
-    retrace: scan.ScanImage
+    retrace: object
     result: object
+    scan: object
     path_mismatch: float
     cpu_s: float
     wall_s: float
+
+    @property
+    def key(self) -> str:
+        """Metric prefix: the case, with the trajectory when it is not the raster."""
+        return self.case if self.trajectory == "raster" else f"{self.case}_{self.trajectory}"
+
+    def image_of(self, sc: "Scenario", values, settle: float) -> scan.ScanImage:
+        """Image of any logged signal ``values`` placed like :attr:`height`."""
+        res = self.result
+        mdl = sc.plant.model(CASES[self.case][1])
+        win = res.time >= settle - 1e-12
+        x = res["v_x"][win] / mdl.sensor_gain
+        y = res["v_y"][win] / mdl.sensor_gain
+        v = np.asarray(values)[win]
+        if self.trajectory == "raster":
+            path = self.scan.sample(res.time[win] - settle)
+            return scan.reconstruct_raster(self.scan, path, v, sc.frame.pixels, x=x, fill="nearest").trace
+        img = scan.reconstruct(x, y, v, sc.frame.grid(), fill=sc.frame.fill)
+        if self.trajectory == "spiral":  # nothing was measured outside the disc
+            gx, gy = img.grid.mesh()
+            img = img.with_data(np.where(np.hypot(gx, gy) <= self.scan.radius, img.data, np.nan))
+        return img
 
 
 def _simulate(model, K, dt, surface_fn, traj, settle, seed, log_every):
@@ -183,13 +266,14 @@ def _simulate(model, K, dt, surface_fn, traj, settle, seed, log_every):
     return d.build().simulate(settle + traj.duration, seed=seed, log_every=log_every)
 
 
-def image_case(sc: Scenario, case: str, surface) -> CaseImage:
-    """Simulate one case (two passes, see the module docstring) and reconstruct its images."""
+def image_case(sc: Scenario, case: str, surface, trajectory: str = "raster") -> CaseImage:
+    """Simulate one case on one trajectory (two passes, see the module docstring) and
+    reconstruct its images from the measured positions."""
     c0, w0 = time.process_time(), time.perf_counter()
     kind, coupled = CASES[case]
     mdl = sc.plant.model(coupled)
     K = designs(sc.plant.coupling, sc.plant.frequency_unit).controller(kind)
-    traj = sc.frame.raster()
+    traj = sc.frame.trajectory(trajectory)
     ts = sc.sim.settle
 
     def under_reference(t):
@@ -204,8 +288,14 @@ def image_case(sc: Scenario, case: str, surface) -> CaseImage:
     res = _simulate(mdl, K, sc.sim.dt, under_tip, traj, ts, sc.sim.seed, sc.sim.log_every)
     mismatch = float(np.sqrt(np.mean((np.interp(res.time, t1, x1) - res["x"]) ** 2
                                      + (np.interp(res.time, t1, y1) - res["y"]) ** 2)))
-    height, retrace = raster_images(res, traj, mdl, ts, sc.frame.pixels)
-    return CaseImage(case, height, retrace, res, mismatch, time.process_time() - c0, time.perf_counter() - w0)
+    z = res["z_zp"] - res["z_zp"][res.time >= ts].mean()
+    if trajectory == "raster":
+        height, retrace = raster_images(res, traj, mdl, ts, sc.frame.pixels)
+    else:
+        retrace = None
+        height = CaseImage(case, trajectory, None, None, res, traj, 0.0, 0.0, 0.0).image_of(sc, z, ts)
+    return CaseImage(case, trajectory, height, retrace, res, traj, mismatch, time.process_time() - c0,
+                     time.perf_counter() - w0)
 
 
 def raster_images(res, traj, mdl, settle: float, pixels: int) -> tuple[scan.ScanImage, scan.ScanImage]:
@@ -228,19 +318,20 @@ def run(sc: Scenario, out_dir: Path) -> RunSummary:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     surface = sc.sample.surface(sc.frame.size)
-    images = [image_case(sc, c, surface) for c in sc.cases]
-    truth = scan.surface_image(surface, images[0].height.grid)
+    images = [image_case(sc, c, surface, t) for c, t in sc.runs()]
+    truth = scan.surface_image(surface, sc.frame.grid())
     metrics = R.image_metrics(sc, images, truth)
     meta = {"instrument": "piezokit STM (seed 000 model)", "mode": "constant current",
-            "line_rate_hz": f"{sc.frame.line_rate:g}", "pixels": f"{sc.frame.pixels}",
+            "frame_time_s": f"{sc.frame.duration:g}", "line_rate_hz": f"{sc.frame.line_rate:g}",
+            "pixels": f"{sc.frame.pixels}", "positions": "capacitive sensors (measured)",
             "setpoint_A": "5e-10", "channel": "z piezo displacement z_zp"}
     channels = {"True surface": truth}
     for im in images:
-        channels[f"Height, case {im.case} ({CASES[im.case][0].upper()})"] = im.height
+        channels[f"Height, case {im.case} ({CASES[im.case][0].upper()}), {im.trajectory}"] = im.height
     extra = (save_gwy(out_dir / "topography.gwy", channels, meta=meta),)
     for im in images:
-        extra += (save_gsf(out_dir / f"topography_{im.case}.gsf", im.height,
-                           title=f"Height, case {im.case}", meta=meta),)
+        extra += (save_gsf(out_dir / f"topography_{im.key}.gsf", im.height,
+                           title=f"Height, case {im.case}, {im.trajectory}", meta=meta),)
     figs = R.figures(sc, images, truth, out_dir)
     metrics["wall_s"] = time.perf_counter() - t0
     rep = R.report(sc, images, metrics, figs)

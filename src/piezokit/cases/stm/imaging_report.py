@@ -16,25 +16,20 @@ from piezokit.scan.render import _figure
 LABEL = {"I": "SISO, no coupling", "II": "SISO", "III": "MIMO"}
 
 
-def signal_image(res, traj, settle: float, x_meas, values, pixels: int) -> scan.ScanImage:
-    """Trace image of any logged signal ``values`` (same samples as ``res.time``), placed like
-    the height image (measured x, one row per nominal line)."""
-    win = res.time >= settle - 1e-12
-    path = traj.sample(res.time[win] - settle)
-    return scan.reconstruct_raster(traj, path, values[win], pixels, x=x_meas[win], fill="nearest").trace
-
-
 def artefacts(sc, im) -> dict[str, scan.ScanImage]:
     """The height image split by what produced it: with the gap d (eq 11),
     z_zp = d_0 + z_S + z_c − d, so image − surface = z_c (the coupling motion the z loop
     follows, z_zx + z_zy) + (d_0 − d) (the z loop's own error, noise included)."""
-    res, traj = im.result, sc.frame.raster()
+    res = im.result
     mdl = sc.plant.model(CASES[im.case][1])
-    x_meas = res["v_x"] / mdl.sensor_gain
     coupling = res["d"] - mdl.gap - res["z_S"] + res["z_zp"]
-    ts, n = sc.sim.settle, sc.frame.pixels
-    return {"coupling": signal_image(res, traj, ts, x_meas, coupling, n),
-            "gap_error": signal_image(res, traj, ts, x_meas, mdl.gap - res["d"], n)}
+    ts = sc.sim.settle
+    return {"coupling": im.image_of(sc, coupling, ts), "gap_error": im.image_of(sc, mdl.gap - res["d"], ts)}
+
+
+def _label(im) -> str:
+    t = "" if im.trajectory == "raster" else f", {im.trajectory}"
+    return f"Case {im.case}: {LABEL[im.case]} H∞{t}"
 
 
 def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
@@ -49,7 +44,7 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
     out = {"frame_nm": sc.frame.size * 1e9, "pixels": sc.frame.pixels, "line_rate_hz": sc.frame.line_rate,
            "true_step_height_nm": h_true * 1e9, "true_lattice_nm": lat.constant * 1e9}
     for im in images:
-        c = im.case
+        c = im.key
         cmp = levelled_comparison(im.height, truth)
         raw = scan.compare_images(im.height, truth, level="mean")
         art = artefacts(sc, im)
@@ -57,7 +52,7 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
         dang = (fit.angle - lat.angle + math.pi / 6) % (math.pi / 3) - math.pi / 6
         res = im.result
         win = res.time >= sc.sim.settle
-        mdl = sc.plant.model(CASES[c][1])
+        mdl = sc.plant.model(CASES[im.case][1])
         ex = res["v_x"][win] / mdl.sensor_gain - res["x"][win]
         out.update({
             f"{c}_rms_error_levelled_pm": cmp.rms_error * 1e12,
@@ -67,10 +62,12 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
             f"{c}_lattice_angle_error_deg": math.degrees(dang),
             f"{c}_lattice_anisotropy_pct": 100 * fit.anisotropy,
             f"{c}_step_height_error_pm": (step_height(im.height, n_ter, near_edge) - h_true) * 1e12,
-            f"{c}_coupling_artefact_rms_pm": scan.rms(art["coupling"].data - art["coupling"].data.mean()) * 1e12,
+            f"{c}_coupling_artefact_rms_pm": scan.rms(art["coupling"].data - np.nanmean(art["coupling"].data)) * 1e12,
             f"{c}_coupling_artefact_levelled_rms_pm": scan.rms(level_standard(art["coupling"]).data) * 1e12,
-            f"{c}_gap_error_rms_pm": scan.rms(art["gap_error"].data - art["gap_error"].data.mean()) * 1e12,
-            f"{c}_trace_retrace_rms_pm": scan.rms(level_standard(im.height).data - level_standard(im.retrace).data) * 1e12,
+            f"{c}_gap_error_rms_pm": scan.rms(art["gap_error"].data - np.nanmean(art["gap_error"].data)) * 1e12,
+            f"{c}_coverage_pct": 100 * im.height.coverage,
+            f"{c}_trace_retrace_rms_pm": (scan.rms(level_standard(im.height).data - level_standard(im.retrace).data)
+                                          * 1e12 if im.retrace is not None else float("nan")),
             f"{c}_x_tracking_rms_pm": float(np.std(res["x_ref"][win] - res["x"][win])) * 1e12,
             f"{c}_y_tracking_rms_pm": float(np.std(res["y_ref"][win] - res["y"][win])) * 1e12,
             f"{c}_x_sensor_error_rms_pm": float(np.sqrt(np.mean(ex**2))) * 1e12,
@@ -151,7 +148,8 @@ def level_terraces(img: scan.ScanImage, terrace_index: np.ndarray) -> scan.ScanI
     from piezokit.scan.metrics import _plane_and_steps
 
     d = img.data - _plane_and_steps(img, terrace_index)[0]
-    d[0] = d[1]
+    if np.isfinite(d[1]).all():
+        d[0] = d[1]
     return img.with_data(d)
 
 
@@ -165,7 +163,7 @@ def figures(sc, images, truth: scan.ScanImage, out_dir: Path) -> tuple[Figure, .
     gx, gy = truth.grid.mesh()
     n_ter = ter.index(gx, gy)
     lv = [("True surface", level_terraces(truth, n_ter))] + [
-        (f"Case {im.case}: {LABEL[im.case]} H∞", level_terraces(im.height, n_ter)) for im in images]
+        (_label(im), level_terraces(im.height, n_ter)) for im in images]
     allv = np.concatenate([d.data[np.isfinite(d.data)] for _, d in lv])
     vmin, vmax = np.percentile(allv, [0.5, 99.5])
     fz, uz = scan.render.si_scale(vmax - vmin, "m")
@@ -212,9 +210,9 @@ def figures(sc, images, truth: scan.ScanImage, out_dir: Path) -> tuple[Figure, .
     for i, im in enumerate(images):
         art = artefacts(sc, im)
         raw = im.height.with_data(im.height.data - np.nanmean(im.height.data))
-        for r, (t, img) in enumerate(((f"Case {im.case} ({LABEL[im.case]}): raw image", raw),
-                                      (f"Case {im.case}: coupling z_zx + z_zy in it",
-                                       art["coupling"].with_data(art["coupling"].data - art["coupling"].data.mean())))):
+        for r, (t, img) in enumerate(((f"{_label(im)}: raw image", raw),
+                                      (f"{_label(im)}: coupling z_zx + z_zy",
+                                       art["coupling"].with_data(art["coupling"].data - np.nanmean(art["coupling"].data))))):
             ax = fig.add_subplot(2, len(images), r * len(images) + i + 1)
             lo, hi = np.nanpercentile(img.data, [0.5, 99.5])
             f2, u2 = scan.render.si_scale(hi - lo, "m")
@@ -234,7 +232,7 @@ def report(sc, images, metrics: dict, figs) -> Report:
     """The HTML page of the imaging run."""
     from piezokit.cases.stm.imaging import default_line_rate_note
 
-    cases = [im.case for im in images]
+    cases = [im.key for im in images]
     names = (("rms_error_levelled_pm", "height RMS error after levelling (pm)"),
              ("correlation_levelled", "correlation with the truth (levelled)"),
              ("rms_error_raw_pm", "height RMS error before levelling (pm)"),
@@ -245,6 +243,7 @@ def report(sc, images, metrics: dict, figs) -> Report:
              ("coupling_artefact_rms_pm", "coupling artefact RMS, raw (pm)"),
              ("coupling_artefact_levelled_rms_pm", "coupling artefact RMS left after levelling (pm)"),
              ("gap_error_rms_pm", "z-loop gap error RMS (pm)"),
+             ("coverage_pct", "pixels holding a sample (%)"),
              ("trace_retrace_rms_pm", "trace − retrace RMS (pm)"),
              ("x_tracking_rms_pm", "x tracking error RMS (pm)"),
              ("y_tracking_rms_pm", "y tracking error RMS (pm)"),
@@ -261,7 +260,7 @@ def report(sc, images, metrics: dict, figs) -> Report:
              "trace line; the surface is evaluated under the simulated tip (two passes, see docs/scanning.md).")
     return Report(title=sc.title, intro=intro,
                   tables=(Table("Image metrics against the true surface", ("metric",) + tuple(
-                      f"case {c} ({LABEL[c]})" for c in cases), rows),),
+                      _label(im) for im in images), rows),),
                   figures=tuple(figs))
 
 
