@@ -19,12 +19,13 @@ loops do not see z, so the pass-1 path is exact; with the MIMO controller z feed
 x–y, and ``path_mismatch_pm`` reports how far the pass-2 tip path is from the pass-1 one.
 
 The image is the z-piezo displacement z_zp (the calibrated z channel), placed at the
-*measured* positions (capacitive sensor output / sensor gain), one image row per trace line.
+*measured* positions (capacitive sensor output / sensor gain, its known lag inverted:
+:func:`measured_positions`), one image row per trace line for rasters; spiral and Lissajous
+samples are binned at those positions and the empty pixels filled (``frame.fill``).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -242,8 +243,7 @@ class CaseImage:
         res = self.result
         mdl = sc.plant.model(CASES[self.case][1])
         win = res.time >= settle - 1e-12
-        x = res["v_x"][win] / mdl.sensor_gain
-        y = res["v_y"][win] / mdl.sensor_gain
+        x, y = measured_positions(res, mdl, win)
         v = np.asarray(values)[win]
         if self.trajectory == "raster":
             path = self.scan.sample(res.time[win] - settle)
@@ -298,11 +298,30 @@ def image_case(sc: Scenario, case: str, surface, trajectory: str = "raster") -> 
                      time.perf_counter() - w0)
 
 
+def measured_positions(res, mdl, win) -> tuple[np.ndarray, np.ndarray]:
+    """Tip positions (m) from the capacitive sensors, with their known first-order lag
+    (eq 4, bandwidth ω_s) inverted: x̂ = (v + v̇/ω_s)/G_c, v̇ by central differences of the log.
+
+    Without the inversion, the 8.5 kHz sensor places every sample 1/ω_s = 18.7 µs behind the
+    tip along its path: a uniform shift on raster trace lines, but on Lissajous and spiral paths,
+    which cross each place in several directions, two or more copies of the lattice shifted
+    against each other (measured: 10 % lattice-constant error and 28 % anisotropy on the
+    Lissajous image, none once inverted).
+    """
+    t = res.time[win]
+    w = mdl.w(mdl.table1.sensor_bw)
+    out = []
+    for a in ("v_x", "v_y"):
+        v = res[a][win]
+        out.append((v + np.gradient(v, t) / w) / mdl.sensor_gain)
+    return out[0], out[1]
+
+
 def raster_images(res, traj, mdl, settle: float, pixels: int) -> tuple[scan.ScanImage, scan.ScanImage]:
     """Trace and retrace images of z_zp at the measured x (sensor output / gain), mean removed."""
     win = res.time >= settle - 1e-12
     path = traj.sample(res.time[win] - settle)
-    x_meas = res["v_x"][win] / mdl.sensor_gain
+    x_meas, _ = measured_positions(res, mdl, win)
     z = res["z_zp"][win]
     imgs = scan.reconstruct_raster(traj, path, z - z.mean(), pixels, x=x_meas, fill="nearest")
     return imgs.trace, imgs.retrace

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from piezokit import scan
+from piezokit.cases.stm.imaging import measured_positions
 from piezokit.cases.stm.scenario import CASES
 from piezokit.report.html import Figure, Report, Table
 from piezokit.scan.metrics import level_standard, levelled_comparison, measure_lattice, step_height
@@ -53,7 +54,7 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
         res = im.result
         win = res.time >= sc.sim.settle
         mdl = sc.plant.model(CASES[im.case][1])
-        ex = res["v_x"][win] / mdl.sensor_gain - res["x"][win]
+        ex = measured_positions(res, mdl, win)[0] - res["x"][win]
         out.update({
             f"{c}_rms_error_levelled_pm": cmp.rms_error * 1e12,
             f"{c}_correlation_levelled": cmp.correlation,
@@ -246,6 +247,7 @@ def report(sc, images, metrics: dict, figs) -> Report:
              ("coverage_pct", "pixels holding a sample (%)"),
              ("trace_retrace_rms_pm", "trace − retrace RMS (pm)"),
              ("x_tracking_rms_pm", "x tracking error RMS (pm)"),
+             ("x_sensor_error_rms_pm", "x measured − actual RMS (pm)"),
              ("y_tracking_rms_pm", "y tracking error RMS (pm)"),
              ("sd_current_pA", "SD of the tunnelling current (pA)"),
              ("path_mismatch_pm", "tip path, pass 2 vs pass 1 (pm RMS)"),
