@@ -46,6 +46,8 @@ def test_run_default_scenario_is_stm_imaging_on_a_small_frame(tmp_path):
     # the SISO loop's tip path does not depend on z, so its image is exact up to the loop's own errors
     assert m["II_path_mismatch_pm"] == 0.0
     assert abs(m["II_lattice_error_pct"]) < 1.0 and m["II_correlation_levelled"] > 0.9
+    # the sensors' lag is inverted exactly (the model's sensors are noise-free)
+    assert m["II_x_sensor_error_rms_pm"] < 1.0
 
 
 def test_unknown_scenario_lists_valid_names():

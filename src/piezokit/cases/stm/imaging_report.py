@@ -142,13 +142,14 @@ def _sample_line(img: scan.ScanImage, line, n: int = 400):
     return s * math.hypot(x1 - x0, y1 - y0), z
 
 
-def level_terraces(img: scan.ScanImage, terrace_index: np.ndarray) -> scan.ScanImage:
-    """Subtract the plane of the joint plane + step fit (:func:`step_height`), so that terraces
-    come out flat (what a microscopist does by levelling on a marked terrace); the first
-    row, taken while the coupling's high-pass settles, is replaced by the second."""
+def level_terraces(img: scan.ScanImage, terrace_index: np.ndarray, exclude: np.ndarray) -> scan.ScanImage:
+    """Subtract the plane of the joint plane + step fit (:func:`step_height`) over the cells
+    away from the step edges (``exclude``), so that terraces come out flat (what a
+    microscopist does by levelling on marked terraces); the first row, taken while the
+    coupling's high-pass settles, is replaced by the second."""
     from piezokit.scan.metrics import _plane_and_steps
 
-    d = img.data - _plane_and_steps(img, terrace_index)[0]
+    d = img.data - _plane_and_steps(img, terrace_index, np.isfinite(img.data) & ~exclude)[0]
     if np.isfinite(d[1]).all():
         d[0] = d[1]
     return img.with_data(d)
@@ -163,8 +164,9 @@ def figures(sc, images, truth: scan.ScanImage, out_dir: Path) -> tuple[Figure, .
     ter = sc.sample.terraces(sc.frame.size)
     gx, gy = truth.grid.mesh()
     n_ter = ter.index(gx, gy)
-    lv = [("True surface", level_terraces(truth, n_ter))] + [
-        (_label(im), level_terraces(im.height, n_ter)) for im in images]
+    edge = ter.edge_distance(gx, gy) < min(max(2 * sc.sample.step_edge, 0.5e-9), 0.25 * ter.terrace_width)
+    lv = [("True surface", level_terraces(truth, n_ter, edge))] + [
+        (_label(im), level_terraces(im.height, n_ter, edge)) for im in images]
     allv = np.concatenate([d.data[np.isfinite(d.data)] for _, d in lv])
     vmin, vmax = np.percentile(allv, [0.5, 99.5])
     fz, uz = scan.render.si_scale(vmax - vmin, "m")
