@@ -99,27 +99,31 @@ def compare_images(image: ScanImage, truth, level: str = "plane") -> ImageCompar
 # ------------------------------------------------------------------ the microscopist's metrics
 
 
-def level_standard(image: ScanImage) -> ScanImage:
+def level_standard(image: ScanImage, rows: bool = True) -> ScanImage:
     """The usual first processing of an SPM image: mean-plane subtraction, then row alignment
     by the median of each row (Gwyddion "Level data by mean plane subtraction" followed by
     "Align rows", method *median*).
 
     The median row alignment removes the line-to-line offsets of a raster (z drift, the slow
     part of the cross-coupling) and leaves terraces intact where a row crosses a step
-    (the median keeps to the terrace holding most of the row).
+    (the median keeps to the terrace holding most of the row). ``rows=False`` stops after
+    the plane: for spiral and Lissajous images, whose rows are not scan lines.
     """
     from piezokit.scan.imaging import level_lines, level_plane
 
-    return level_lines(level_plane(image), "median")
+    p = level_plane(image)
+    return level_lines(p, "median") if rows else p
 
 
-def levelled_comparison(image: ScanImage, truth) -> ImageComparison:
+def levelled_comparison(image: ScanImage, truth, rows: bool = True) -> ImageComparison:
     """:func:`compare_images` of ``image`` and ``truth`` after :func:`level_standard` of both
-    (the truth as a ScanImage or a surface evaluated on the image grid), with only the mean of
-    the difference removed: what the user sees against what is there."""
+    (the truth as a ScanImage or a surface evaluated on the image grid; ``rows`` as there),
+    with only the mean of the difference removed: what the user sees against what is there.
+    Cells that are NaN in ``image`` are left out of the truth's levelling too."""
     if not isinstance(truth, ScanImage):
         truth = surface_image(truth, image.grid)
-    return compare_images(level_standard(image), level_standard(truth), level="mean")
+    truth = truth.with_data(np.where(np.isfinite(image.data), truth.data, np.nan))
+    return compare_images(level_standard(image, rows), level_standard(truth, rows), level="mean")
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,8 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
            "true_step_height_nm": h_true * 1e9, "true_lattice_nm": lat.constant * 1e9}
     for im in images:
         c = im.key
-        cmp = levelled_comparison(im.height, truth)
+        rows = im.trajectory == "raster"
+        cmp = levelled_comparison(im.height, truth, rows)
         raw = scan.compare_images(im.height, truth, level="mean")
         art = artefacts(sc, im)
         fit = measure_lattice(im.height, lat.constant)
@@ -64,7 +65,7 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
             f"{c}_lattice_anisotropy_pct": 100 * fit.anisotropy,
             f"{c}_step_height_error_pm": (step_height(im.height, n_ter, near_edge) - h_true) * 1e12,
             f"{c}_coupling_artefact_rms_pm": scan.rms(art["coupling"].data - np.nanmean(art["coupling"].data)) * 1e12,
-            f"{c}_coupling_artefact_levelled_rms_pm": scan.rms(level_standard(art["coupling"]).data) * 1e12,
+            f"{c}_coupling_artefact_levelled_rms_pm": scan.rms(level_standard(art["coupling"], rows).data) * 1e12,
             f"{c}_gap_error_rms_pm": scan.rms(art["gap_error"].data - np.nanmean(art["gap_error"].data)) * 1e12,
             f"{c}_coverage_pct": 100 * im.height.coverage,
             f"{c}_trace_retrace_rms_pm": (scan.rms(level_standard(im.height).data - level_standard(im.retrace).data)
