@@ -177,11 +177,15 @@ class Sample:
 @dataclass(frozen=True)
 class Scenario:
     """STM imaging (sections as in ``stm-imaging.toml``); ``cases``: which seed 000 cases to
-    image (I: SISO without couplings, II: SISO with, III: MIMO with)."""
+    image (I: SISO without couplings, II: SISO with, III: MIMO with); ``trajectories``: the
+    scans, each taking the raster's frame time; ``drift``: thermal drift and z creep of the
+    sample during the scan (:class:`piezokit.scan.Drift`, none by default), time counted from
+    the start of the scan."""
 
     title: str = "STM constant-current image of HOPG with steps: SISO vs MIMO H-infinity"
     cases: list[str] = field(default_factory=lambda: ["II", "III"])
     trajectories: list[str] = field(default_factory=lambda: ["raster"])
+    drift: scan.Drift = field(default_factory=scan.Drift)
     sim: ImagingSim = field(default_factory=ImagingSim)
     plant: PlantSettings = field(default_factory=PlantSettings)
     frame: Frame = field(default_factory=Frame)
@@ -277,13 +281,14 @@ def image_case(sc: Scenario, case: str, surface, trajectory: str = "raster") -> 
     ts = sc.sim.settle
 
     def under_reference(t):
-        return surface.height(*traj.reference(t - ts))
+        x, y = traj.reference(t - ts)
+        return scan.height_seen(surface, x, y, t - ts, sc.drift)
 
     p1 = _simulate(mdl, K, sc.sim.dt_path, under_reference, traj, ts, sc.sim.seed, sc.sim.log_every)
     t1, x1, y1 = p1.time, p1["x"], p1["y"]
 
     def under_tip(t):
-        return surface.height(np.interp(t, t1, x1), np.interp(t, t1, y1))
+        return scan.height_seen(surface, np.interp(t, t1, x1), np.interp(t, t1, y1), t - ts, sc.drift)
 
     res = _simulate(mdl, K, sc.sim.dt, under_tip, traj, ts, sc.sim.seed, sc.sim.log_every)
     mismatch = float(np.sqrt(np.mean((np.interp(res.time, t1, x1) - res["x"]) ** 2

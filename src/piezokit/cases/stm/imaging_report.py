@@ -10,6 +10,7 @@ import numpy as np
 from piezokit import scan
 from piezokit.cases.stm.imaging import measured_positions
 from piezokit.cases.stm.scenario import CASES
+from piezokit.errors import DataError
 from piezokit.report.html import Figure, Report, Table
 from piezokit.scan.metrics import level_standard, levelled_comparison, measure_lattice, step_height
 from piezokit.scan.render import _figure
@@ -77,7 +78,37 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
             f"{c}_path_mismatch_pm": im.path_mismatch * 1e12,
             f"{c}_sim_cpu_s": im.cpu_s, f"{c}_sim_wall_s": im.wall_s,
         })
+        if im.trajectory != "raster" and sc.drift != type(sc.drift)():
+            out.update(drift_metrics(sc, im, truth, c))
     return out
+
+
+def drift_metrics(sc, im, truth: scan.ScanImage, key: str) -> dict:
+    """Drift left after :func:`piezokit.scan.correct_drift` on the crossing points of a
+    spiral or Lissajous scan, and the image error before and after the correction."""
+    res = im.result
+    mdl = sc.plant.model(CASES[im.case][1])
+    win = res.time >= sc.sim.settle - 1e-12
+    t = res.time[win] - sc.sim.settle
+    x, y = measured_positions(res, mdl, win)
+    z = res["z_zp"][win]
+    grid = sc.frame.grid()
+    try:
+        est = scan.correct_drift(t, x, y, z, grid, order=2)
+    except DataError as exc:  # too few crossings (a spiral barely crosses itself)
+        return {f"{key}_drift_correction": f"not possible: {exc}"}
+    true = np.array(sc.drift.offset(t))
+    left = true - np.array(est.offset(t))
+
+    def spread(d):
+        return float(np.sqrt(np.mean(np.sum((d - d.mean(axis=1, keepdims=True)) ** 2, axis=0))))
+
+    fixed = scan.reconstruct(est.x, est.y, est.z - est.z.mean(), grid, fill=sc.frame.fill)
+    if im.trajectory == "spiral":
+        fixed = fixed.with_data(np.where(np.isfinite(im.height.data), fixed.data, np.nan))
+    return {f"{key}_drift_injected_pm": spread(true) * 1e12, f"{key}_drift_left_pm": spread(left) * 1e12,
+            f"{key}_drift_crossings": est.pairs,
+            f"{key}_drift_corrected_rms_error_levelled_pm": levelled_comparison(fixed, truth, False).rms_error * 1e12}
 
 
 def _panel(fig, ax, img: scan.ScanImage, title: str, vmin: float, vmax: float, fz: float, uz: str,
