@@ -48,6 +48,8 @@ def test_run_default_scenario_is_stm_imaging_on_a_small_frame(tmp_path):
     assert abs(m["II_lattice_error_pct"]) < 1.0 and m["II_correlation_levelled"] > 0.9
     # the sensors' lag is inverted exactly (the model's sensors are noise-free)
     assert m["II_x_sensor_error_rms_pm"] < 1.0
+    html = (out / "report.html").read_text()
+    assert "SISO or MIMO (raster)" in html and "images.png" in html
 
 
 def test_unknown_scenario_lists_valid_names():

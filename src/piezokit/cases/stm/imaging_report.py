@@ -293,11 +293,47 @@ def report(sc, images, metrics: dict, figs) -> Report:
              f"every {sc.sample.terrace_width * 1e9:g} nm, {sc.sample.defects} vacancies. Seed 000 plant with "
              f"cross-couplings ({sc.plant.coupling}), noise {sc.plant.noise_asd:g} V/√Hz; plant step "
              f"{sc.sim.dt:g} s. The image is the z-piezo displacement at the measured x (sensor), one row per "
-             "trace line; the surface is evaluated under the simulated tip (two passes, see docs/scanning.md).")
-    return Report(title=sc.title, intro=intro,
+             "trace line (sensor lag inverted); the surface is evaluated under the simulated tip (two passes, "
+             "see docs/scanning.md).")
+    return Report(title=sc.title, intro=intro, sections=findings(sc, images, metrics),
                   tables=(Table("Image metrics against the true surface", ("metric",) + tuple(
                       _label(im) for im in images), rows),),
                   figures=tuple(figs))
+
+
+def findings(sc, images, metrics: dict) -> tuple[tuple[str, str], ...]:
+    """What the metrics say, in words computed from them: SISO against MIMO where both ran,
+    and a warning for every image whose tip path moved by more than half a pixel between the
+    two passes (its surface was then seen at a path the tip did not follow)."""
+    out = []
+    keys = {im.key: im for im in images}
+    for t in sc.trajectories:
+        s_key = next((k for k, im in keys.items() if im.trajectory == t and CASES[im.case][0] == "siso"
+                      and CASES[im.case][1]), None)
+        m_key = next((k for k, im in keys.items() if im.trajectory == t and im.case == "III"), None)
+        if s_key is None or m_key is None:
+            continue
+        es, em = metrics[f"{s_key}_rms_error_levelled_pm"], metrics[f"{m_key}_rms_error_levelled_pm"]
+        ls, lm = abs(metrics[f"{s_key}_lattice_error_pct"]), abs(metrics[f"{m_key}_lattice_error_pct"])
+        verdict = "closer to" if em < es else "farther from"
+        out.append((f"SISO or MIMO ({t})",
+                    f"With the couplings on, the MIMO image is {verdict} the true surface than the SISO image: "
+                    f"height error after levelling {em:.3g} pm vs {es:.3g} pm, lattice constant error {lm:.3g} % vs "
+                    f"{ls:.3g} %, y tracking error {metrics[f'{m_key}_y_tracking_rms_pm']:.3g} pm vs "
+                    f"{metrics[f'{s_key}_y_tracking_rms_pm']:.3g} pm. The coupling artefact in the raw images is "
+                    f"{metrics[f'{m_key}_coupling_artefact_rms_pm']:.3g} pm vs "
+                    f"{metrics[f'{s_key}_coupling_artefact_rms_pm']:.3g} pm: the z piezo has to follow the coupling "
+                    "motion to hold the gap, whatever the controller."))
+    half = 0.5 * sc.frame.size / sc.frame.pixels * 1e12
+    for k, im in keys.items():
+        mm = metrics[f"{k}_path_mismatch_pm"]
+        if mm > half:
+            out.append((f"Caveat: {_label(im)}",
+                        f"Its tip path moved by {mm:.3g} pm RMS between the path pass and the image pass (more than "
+                        f"half a pixel, {half:.3g} pm): the controller feeds the current error back into x-y, so the "
+                        "surface should be evaluated inside the loop, which the engine cannot do; this image is "
+                        "the consistent first pass only (docs/scanning.md, 'The default run')."))
+    return tuple(out)
 
 
 def _fmt(v) -> str:
