@@ -331,8 +331,8 @@ def findings(sc, images, metrics: dict) -> tuple[tuple[str, str], ...]:
             out.append((f"Caveat: {_label(im)}",
                         f"Its tip path moved by {mm:.3g} pm RMS between the path pass and the image pass (more than "
                         f"half a pixel, {half:.3g} pm): the controller feeds the current error back into x-y, so the "
-                        "surface should be evaluated inside the loop, which the engine cannot do; this image is "
-                        "the consistent first pass only (docs/scanning.md, 'The default run')."))
+                        "surface should be evaluated inside the loop, which the engine cannot do; this image saw the "
+                        "surface along the pass-1 path, a one-iteration estimate (docs/scanning.md, 'The default run')."))
     return tuple(out)
 
 
