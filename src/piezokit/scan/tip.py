@@ -68,6 +68,24 @@ def tip_profile(shape: str, radius: float, dx: float, dy: float, half_width: flo
     return np.where(rho <= rt, sphere, cone)
 
 
+def _reach(shape: str, radius: float, span: float, half_angle: float) -> float:
+    """Distance (m) at which the tip has risen by ``span``: beyond it, it cannot touch."""
+    span = max(span, 1e-300)
+    if shape == "parabolic":
+        return math.sqrt(2 * radius * span)
+    if span >= radius:  # the sphere's equator, or the cone's flank
+        return radius if shape == "spherical" else _cone_reach(radius, span, half_angle)
+    sphere = math.sqrt(2 * radius * span - span**2)
+    return sphere if shape == "spherical" else min(sphere, _cone_reach(radius, span, half_angle))
+
+
+def _cone_reach(radius: float, span: float, half_angle: float) -> float:
+    drop = radius * (1 - math.sin(half_angle))  # the sphere's drop where the cone takes over
+    if span <= drop:
+        return math.sqrt(2 * radius * span - span**2)
+    return radius * math.cos(half_angle) + (span - drop) * math.tan(half_angle)
+
+
 def tip_dilation(image: ScanImage, radius: float, shape: str = "parabolic",
                  half_angle: float = math.radians(20), half_width: float | None = None) -> ScanImage:
     """The image ``image`` (true heights, m) would give with a tip of apex ``radius`` (m).
@@ -84,11 +102,7 @@ def tip_dilation(image: ScanImage, radius: float, shape: str = "parabolic",
         raise ParameterError("image: tip dilation needs an image without empty (NaN) cells")
     dx, dy = image.xreal / image.nx, image.yreal / image.ny
     if half_width is None:
-        span = float(d.max() - d.min())
-        if shape == "cone":
-            half_width = radius + span * math.tan(half_angle)
-        else:
-            half_width = min(math.sqrt(2 * radius * max(span, 1e-300)), radius if shape == "spherical" else np.inf)
+        half_width = _reach(shape, radius, float(d.max() - d.min()), half_angle)
         half_width = max(half_width, max(dx, dy))
         half_width = min(half_width, max(image.xreal, image.yreal))
     t = tip_profile(shape, radius, dx, dy, half_width, half_angle)
