@@ -19,11 +19,20 @@ def test_default_scenario_file_matches_the_dataclass_defaults():
 def test_frame_scans_share_one_duration_and_the_raster_lines_sit_in_the_rows():
     f = I.Frame()
     assert f.duration == pytest.approx(128 / 50.0)
-    for kind in ("raster", "spiral", "lissajous"):
+    for kind in ("spiral", "lissajous"):
         assert f.trajectory(kind).duration == pytest.approx(f.duration)
+    assert f.trajectory("raster").duration == pytest.approx(f.duration + 1 / 50.0)  # + the lead-in line
     r = f.raster()
     _, yc = f.grid().centers()
-    np.testing.assert_allclose(r.line_positions(), yc, atol=1e-21)
+    # one lead-in line below the frame, then one line per image row
+    np.testing.assert_allclose(r.line_positions()[1:], yc, atol=1e-21)
+    assert r.line_positions()[0] == pytest.approx(yc[0] - f.size / f.pixels)
+    img = scan.ScanImage(np.arange(129 * 4.0).reshape(129, 4), xreal=f.size, yreal=f.size * 129 / 128,
+                         x0=-f.size / 2, y0=-f.size / 2 - f.size / 128)
+    out = I.drop_lead_in(img)
+    assert out.data.shape == (128, 4) and out.y0 == pytest.approx(-f.size / 2) and out.yreal == pytest.approx(f.size)
+    g = out.grid
+    assert (g.nx, g.ny) == (4, 128) and g.x0 == f.grid().x0 and g.y0 == pytest.approx(f.grid().y0)
     # 128 px over 10 nm: at least two pixels per lattice row (0.213 nm), which 20 nm would not give
     assert 2 * f.size / f.pixels < math.sqrt(3) / 2 * 0.246e-9 < 2 * 20e-9 / f.pixels
 

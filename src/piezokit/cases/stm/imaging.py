@@ -109,11 +109,14 @@ class Frame:
         raise ParameterError(f"trajectory: expected one of {', '.join(TRAJECTORIES)}, got {kind!r}")
 
     def raster(self) -> scan.Raster:
-        """The :class:`~piezokit.scan.Raster`; line k is centred in image row k."""
+        """The :class:`~piezokit.scan.Raster`: one lead-in line below the frame, then line k
+        centred in image row k (k = 0 … pixels − 1). The lead-in line is scanned and dropped,
+        as SPMs do: during it the couplings' high-pass (corner 10 Hz, 16 ms) settles on the
+        slow y ramp, which would otherwise offset the first row."""
         dy = self.size / self.pixels
-        return scan.Raster(width=self.size, height=self.size - dy, lines=self.pixels,
+        return scan.Raster(width=self.size, height=self.size, lines=self.pixels + 1,
                            line_rate=self.line_rate, turnaround=self.turnaround,
-                           x0=-self.size / 2, y0=-self.size / 2 + dy / 2)
+                           x0=-self.size / 2, y0=-self.size / 2 - dy / 2)
 
 
 @dataclass(frozen=True)
@@ -251,7 +254,8 @@ class CaseImage:
         v = np.asarray(values)[win]
         if self.trajectory == "raster":
             path = self.scan.sample(res.time[win] - settle)
-            return scan.reconstruct_raster(self.scan, path, v, sc.frame.pixels, x=x, fill="nearest").trace
+            img = scan.reconstruct_raster(self.scan, path, v, sc.frame.pixels, x=x, fill="nearest").trace
+            return drop_lead_in(img)
         img = scan.reconstruct(x, y, v, sc.frame.grid(), fill=sc.frame.fill)
         if self.trajectory == "spiral":  # nothing was measured outside the disc
             gx, gy = img.grid.mesh()
@@ -329,7 +333,16 @@ def raster_images(res, traj, mdl, settle: float, pixels: int) -> tuple[scan.Scan
     x_meas, _ = measured_positions(res, mdl, win)
     z = res["z_zp"][win]
     imgs = scan.reconstruct_raster(traj, path, z - z.mean(), pixels, x=x_meas, fill="nearest")
-    return imgs.trace, imgs.retrace
+    return drop_lead_in(imgs.trace), drop_lead_in(imgs.retrace)
+
+
+def drop_lead_in(img: scan.ScanImage) -> scan.ScanImage:
+    """The image without its first row (the lead-in line of :meth:`Frame.raster`)."""
+    dy = img.yreal / img.ny
+    counts = None if img.counts is None else img.counts[1:]
+    cov = float((counts > 0).mean()) if counts is not None else img.coverage
+    return scan.ScanImage(data=img.data[1:], xreal=img.xreal, yreal=img.yreal - dy, x0=img.x0, y0=img.y0 + dy,
+                          units_xy=img.units_xy, units_z=img.units_z, coverage=cov, counts=counts, meta=img.meta)
 
 
 def run(sc: Scenario, out_dir: Path) -> RunSummary:

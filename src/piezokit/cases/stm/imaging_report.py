@@ -177,14 +177,10 @@ def _sample_line(img: scan.ScanImage, line, n: int = 400):
 def level_terraces(img: scan.ScanImage, terrace_index: np.ndarray, exclude: np.ndarray) -> scan.ScanImage:
     """Subtract the plane of the joint plane + step fit (:func:`step_height`) over the cells
     away from the step edges (``exclude``), so that terraces come out flat (what a
-    microscopist does by levelling on marked terraces); the first row, taken while the
-    coupling's high-pass settles, is replaced by the second."""
+    microscopist does by levelling on marked terraces)."""
     from piezokit.scan.metrics import _plane_and_steps
 
-    d = img.data - _plane_and_steps(img, terrace_index, np.isfinite(img.data) & ~exclude)[0]
-    if np.isfinite(d[1]).all():
-        d[0] = d[1]
-    return img.with_data(d)
+    return img.with_data(img.data - _plane_and_steps(img, terrace_index, np.isfinite(img.data) & ~exclude)[0])
 
 
 def figures(sc, images, truth: scan.ScanImage, out_dir: Path) -> tuple[Figure, ...]:
