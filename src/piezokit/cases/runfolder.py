@@ -128,6 +128,9 @@ def write_run_folder(out_dir: Path, metrics: dict, result: SimulationResult, rep
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     timing = dict(timing or {})
+    clock = [k for k in metrics if k.endswith(("wall_s", "cpu_s", "elapsed_s"))]
+    if clock:   # a programming error of the case: wall times would make metrics.json differ run to run
+        raise ValueError(f"metrics: {clock} are wall/CPU times; pass them as timing=")
     m = write_json(out_dir / "metrics.json", metrics)
     tm = write_json(out_dir / "timing.json", timing)
     h = result.save(out_dir / "signals.h5")

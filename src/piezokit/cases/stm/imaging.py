@@ -370,10 +370,13 @@ def run(sc: Scenario, out_dir: Path) -> RunSummary:
         extra += (save_gsf(out_dir / f"topography_{im.key}.gsf", im.height,
                            title=f"Height, case {im.case}, {im.trajectory}", meta=meta),)
     figs = R.figures(sc, images, truth, out_dir)
-    metrics["wall_s"] = time.perf_counter() - t0
+    timing = {"wall_s": time.perf_counter() - t0}
+    for im in images:   # times differ from run to run: timing.json, never metrics.json
+        timing[f"{im.key}_sim_cpu_s"] = im.cpu_s
+        timing[f"{im.key}_sim_wall_s"] = im.wall_s
     rep = R.report(sc, images, metrics, figs)
     main = images[-1]
-    return write_run_folder(out_dir, metrics, main.result, rep, extra_files=extra)
+    return write_run_folder(out_dir, metrics, main.result, rep, extra_files=extra, timing=timing)
 
 
 def default_line_rate_note(frame: Frame) -> str:

@@ -76,7 +76,6 @@ def image_metrics(sc, images, truth: scan.ScanImage) -> dict:
             f"{c}_x_sensor_error_rms_pm": float(np.sqrt(np.mean(ex**2))) * 1e12,
             f"{c}_sd_current_pA": float(res["i_t"][win].std()) * 1e12,
             f"{c}_path_mismatch_pm": im.path_mismatch * 1e12,
-            f"{c}_sim_cpu_s": im.cpu_s, f"{c}_sim_wall_s": im.wall_s,
         })
         if im.trajectory != "raster" and sc.drift != type(sc.drift)():
             out.update(drift_metrics(sc, im, truth, c))
@@ -280,8 +279,7 @@ def report(sc, images, metrics: dict, figs) -> Report:
              ("x_sensor_error_rms_pm", "x measured − actual RMS (pm)"),
              ("y_tracking_rms_pm", "y tracking error RMS (pm)"),
              ("sd_current_pA", "SD of the tunnelling current (pA)"),
-             ("path_mismatch_pm", "tip path, pass 2 vs pass 1 (pm RMS)"),
-             ("sim_cpu_s", "simulation CPU time (s)"))
+             ("path_mismatch_pm", "tip path, pass 2 vs pass 1 (pm RMS)"))
     rows = tuple((label,) + tuple(_fmt(metrics[f"{c}_{k}"]) for c in cases) for k, label in names)
     intro = (f"{sc.frame.size * 1e9:g} nm × {sc.frame.size * 1e9:g} nm, {sc.frame.pixels} lines of "
              f"{sc.frame.pixels} px; {default_line_rate_note(sc.frame)}. Sample: HOPG lattice (a = 0.246 nm, "
