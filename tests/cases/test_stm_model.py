@@ -86,8 +86,8 @@ def test_bad_model_settings(kw, match):
 
 
 def test_builtin_scenarios_load_strictly(tmp_path):
-    names = [n for n in scenarios.builtin_names() if n.startswith("stm-")]
-    assert len(names) == 9
+    names = [n for n in scenarios.builtin_names() if scenarios._read(n)[1]["model"] == "stm"]
+    assert len(names) == 9   # the paper's nine cases (the imaging scenarios have their own model)
     for n in names:
         _, sc = scenarios.load(n)
         assert isinstance(sc, S.Scenario)
