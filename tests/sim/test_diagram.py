@@ -132,3 +132,28 @@ def test_chunked_run_with_progress_bar_equals_unchunked(monkeypatch):
     chunked = m.simulate(3e-3, seed=2, inputs={"n": 0.0}, log_every=3, progress=True)
     np.testing.assert_array_equal(chunked["y"], ref["y"])
     np.testing.assert_array_equal(chunked.time, ref.time)
+
+
+def test_streamed_run_equals_in_memory_run(tmp_path, monkeypatch):
+    """Streaming to HDF5 chunk by chunk writes what the in-memory run returns (noise included:
+    each source draws its stream in order across chunks)."""
+    from piezokit.sim import compile as comp
+
+    m = _loop()
+    ref = m.simulate(3e-3, seed=4, log_every=3)
+    monkeypatch.setattr(comp, "CHUNK", 256)
+    chunked = m.simulate(3e-3, seed=4, log_every=3)
+    np.testing.assert_array_equal(chunked["y"], ref["y"])
+    out = m.simulate(3e-3, seed=4, log_every=3, stream_to=tmp_path / "s.h5", compression="lzf")
+    assert isinstance(out, sim.StreamedResult) and out.n_rows == len(ref.time)
+    back = out.load()
+    np.testing.assert_array_equal(back["y"], ref["y"])
+    np.testing.assert_array_equal(back.time, ref.time)
+    np.testing.assert_array_equal(back.final_state.x, ref.final_state.x)
+    assert back.units["y"] == "m" and back.log_every == 3
+
+
+def test_array_source_too_short_is_named():
+    m = _loop()
+    with pytest.raises(ParameterError, match="n: 5 samples given, the run needs 1001"):
+        m.simulate(1e-3, inputs={"n": np.zeros(5)})

@@ -10,10 +10,10 @@ from piezokit.sim.blocks import (
 )
 from piezokit.sim.compile import CompiledDiagram
 from piezokit.sim.diagram import Diagram, zoh
-from piezokit.sim.result import SimulationResult, SimulationState
+from piezokit.sim.result import SimulationResult, SimulationState, StreamedResult
 
 __all__ = [
     "LTI", "BoucWen", "CompiledDiagram", "DeadZone", "Delay", "Diagram", "Gain", "Hysteresis", "Quantizer",
     "Product", "Saturation", "Sawtooth", "SimulationResult", "SimulationState", "Sine", "Source", "Step",
-    "StickSlip", "Sum", "Switch", "Tunneling", "WhiteNoise", "zoh",
+    "StickSlip", "StreamedResult", "Sum", "Switch", "Tunneling", "WhiteNoise", "zoh",
 ]

@@ -229,7 +229,16 @@ class Sum(LinearBlock):
 # --------------------------------------------------------------------------- sources
 
 class SourceBlock(Block):
-    """A block without inputs whose samples are computed before the run."""
+    """A block without inputs whose samples are computed chunk by chunk during the run.
+
+    ``hold`` tells the linear groups the source drives what the signal does between two plant
+    steps: ``"linear"`` (a continuous signal sampled at the steps: the group sees it
+    interpolated linearly to the next sample, a first-order hold, which is exact for ramps)
+    or ``"zoh"`` (a signal that is constant over each step by definition: steps, white noise
+    held over dt, arrays of DAC samples).
+    """
+
+    hold = "zoh"
 
     def __init__(self, name: str, width: int, unit: str) -> None:
         super().__init__(name, (), (V.integer("width", width, minimum=1),), unit=unit)
@@ -237,6 +246,29 @@ class SourceBlock(Block):
     @abstractmethod
     def samples(self, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Samples at the plant steps ``t``: array of shape (len(t), width)."""
+
+    def check_steps(self, n: int) -> None:
+        """Raise if the source cannot give ``n`` samples (one per step of a run)."""
+
+    def chunk(self, start: int, t: np.ndarray, rng: np.random.Generator, dt: float) -> np.ndarray:
+        """Samples of steps ``start .. start + len(t) - 1`` of a run, at the times ``t``.
+
+        Parameters
+        ----------
+        start : int
+            Index of the first sample within the run (0 at the run's first step).
+        t : ndarray
+            Times of the samples (s).
+        rng : numpy.random.Generator
+            The source's own stream, drawn from in order across the chunks of a run.
+        dt : float
+            Plant step (s).
+
+        Returns
+        -------
+        ndarray, shape (len(t), width)
+        """
+        return self.samples(t, rng)
 
 
 class Source(SourceBlock):
@@ -251,9 +283,18 @@ class Source(SourceBlock):
         - a callable ``f(t)`` of the time vector, returning shape (n,) or (n, width);
         - a tuple ``(t_table, v_table)``: linear interpolation, held beyond the table;
         - an ndarray with one row per plant step (at least as many as the run has steps).
+    hold : {"linear", "zoh"}, optional
+        Behaviour between plant steps as seen by linear groups (see :class:`SourceBlock`):
+        default ``"linear"`` for functions, tables and trajectories, ``"zoh"`` for constants
+        and arrays of samples (held like a DAC's).
     """
 
-    def __init__(self, values, name: str, *, width: int | None = None, unit: str = "") -> None:
+    def __init__(self, values, name: str, *, width: int | None = None, unit: str = "",
+                 hold: str | None = None) -> None:
+        if hold not in (None, "linear", "zoh"):
+            raise ParameterError(f"hold: expected 'linear' or 'zoh', got {hold!r}")
+        smooth = callable(values) or isinstance(values, tuple) or hasattr(values, "reference")
+        self.hold = hold or ("linear" if smooth else "zoh")
         if hasattr(values, "reference") and callable(values.reference):
             traj = values
             values = lambda t: np.column_stack(traj.reference(t))  # noqa: E731
@@ -281,6 +322,31 @@ class Source(SourceBlock):
             if width is not None and w != width:
                 raise ParameterError(f"{name}: values have width {w}, expected {width}")
         super().__init__(name, w, unit)
+
+    def check_steps(self, n):
+        v = self.values
+        if callable(v) or isinstance(v, tuple):
+            return
+        a = np.asarray(v, dtype=float)
+        if not (a.ndim == 0 or (a.ndim == 1 and a.shape[0] == self.outputs[0].width and a.shape[0] > 1)):
+            if a.shape[0] < n:
+                raise ParameterError(
+                    f"{self.name}: {a.shape[0]} samples given, the run needs {n} (one per plant step)")
+
+    def chunk(self, start, t, rng, dt):
+        v = self.values
+        if callable(v) or isinstance(v, tuple):
+            return self.samples(t, rng)
+        a = np.asarray(v, dtype=float)
+        w = self.outputs[0].width
+        if a.ndim == 0 or (a.ndim == 1 and a.shape[0] == w and w > 1):
+            return self.samples(t, rng)
+        a = a.reshape(a.shape[0], -1)[start:start + len(t)]
+        if a.shape[0] < len(t):  # the row after the run's last step (never read for a held source)
+            a = np.vstack([a, np.repeat(a[-1:], len(t) - a.shape[0], axis=0)])
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(f"{self.name}: samples contain NaN or inf")
+        return np.ascontiguousarray(a, dtype=float)
 
     def samples(self, t, rng):
         n, w = len(t), self.outputs[0].width
@@ -326,6 +392,8 @@ class Step(SourceBlock):
 class Sine(SourceBlock):
     """``offset + amplitude sin(2π frequency t + phase)``; frequency in Hz, phase in rad."""
 
+    hold = "linear"
+
     def __init__(self, amplitude: float, frequency: float, name: str, *, phase: float = 0.0,
                  offset: float = 0.0, unit: str = "") -> None:
         self.amplitude = V.real("amplitude", amplitude)
@@ -358,7 +426,9 @@ class WhiteNoise(SourceBlock):
         super().__init__(name, width, unit)
 
     def samples(self, t, rng):
-        dt = t[1] - t[0] if len(t) > 1 else 1.0
+        return self.chunk(0, t, rng, t[1] - t[0] if len(t) > 1 else 1.0)
+
+    def chunk(self, start, t, rng, dt):
         sigma = self.asd / math.sqrt(2.0 * dt)
         return sigma * rng.standard_normal((len(t), self.outputs[0].width))
 

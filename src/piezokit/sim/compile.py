@@ -15,10 +15,21 @@ from piezokit import _validate as V
 from piezokit.errors import DiagramError, ParameterError, SimulationError
 from piezokit.sim import _kernel, kinds
 from piezokit.sim.blocks import Packed
-from piezokit.sim.result import SimulationResult, SimulationState
+from piezokit.sim.result import SimulationResult, SimulationState, StreamedResult, _Writer
 
-#: Steps per kernel call; between calls the progress bar is refreshed.
+#: Steps per kernel call; between calls the progress bar is refreshed, sources are sampled for
+#: the next chunk and (when streaming) the logged rows are written out.
 CHUNK = 1 << 16
+
+
+def _first(k: int, every: int) -> int:
+    """First logged step >= k (logged steps are the multiples of ``every``)."""
+    return -(-k // every) * every
+
+
+def _rows(k0: int, k1: int, every: int) -> int:
+    """Number of logged steps in k0 <= k < k1."""
+    return max(0, -(-k1 // every) - -(-k0 // every))
 
 
 @dataclass
@@ -180,8 +191,13 @@ class CompiledDiagram:
 
     def simulate(self, duration: float, *, inputs: dict | None = None, seed: int = 0,
                  log_every: int = 1, state: SimulationState | None = None,
-                 progress: bool | None = None) -> SimulationResult:
+                 progress: bool | None = None, stream_to=None,
+                 compression: str | None = None) -> SimulationResult | StreamedResult:
         """Run the diagram for ``duration`` seconds.
+
+        Cost is linear in the duration: sources are sampled and probes logged chunk by chunk
+        (``CHUNK`` steps). Memory is bounded when the log is streamed to a file
+        (``stream_to``); otherwise the log is kept in memory and returned.
 
         Parameters
         ----------
@@ -200,10 +216,23 @@ class CompiledDiagram:
             Continue from this state (e.g. ``previous.final_state``); at rest by default.
         progress : bool, optional
             Show a progress bar; default: when the run is expected to take > 2 s.
+        stream_to : str or Path, optional
+            Write the logged signals to this HDF5 file as the run goes (one chunk in memory
+            at a time) and return a :class:`~piezokit.sim.result.StreamedResult`; the file
+            reads back with :meth:`SimulationResult.load`.
+        compression : {None, "lzf", "gzip"}
+            Compression of the streamed datasets (none by default: the fastest).
+
+        Returns
+        -------
+        SimulationResult or StreamedResult
+            In memory, or (with ``stream_to``) a description of the file written.
         """
         dur = V.positive("duration", duration)
         every = V.integer("log_every", log_every, minimum=1)
         seed = V.integer("seed", seed, minimum=0)
+        if compression not in (None, "lzf", "gzip"):
+            raise ParameterError(f"compression: expected None, 'lzf' or 'gzip', got {compression!r}")
         nsteps = int(round(dur / self.dt)) + 1
         st = self.initial_state() if state is None else state
         if not isinstance(st, SimulationState) or st.x.shape != self.x0.shape or st.sig.shape != (self.n_signals,):
@@ -211,52 +240,49 @@ class CompiledDiagram:
         x = st.x.copy()
         sig = st.sig.copy()
         k_start = st.step
-        t_all = (k_start + np.arange(nsteps)) * self.dt
-        # sources: one flat array, per unit an offset; each noise source its own stream
-        src_data_parts, src_off, src_len = [], np.zeros(len(self.kind), np.int64), np.zeros(len(self.kind), np.int64)
-        offset = 0
-        overrides = dict(inputs or {})
-        names = {blk.name for _, blk in self.sources}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise ParameterError(f"inputs: no source block named {unknown[0]!r}; sources are {sorted(names)}")
-        from piezokit.sim.blocks import Source
-
-        for n_src, (ui, blk) in enumerate(self.sources):
-            if blk.name in overrides:
-                blk = Source(overrides[blk.name], blk.name, width=blk.outputs[0].width, unit=blk.unit)
-            rng = np.random.default_rng([seed, n_src, k_start])
-            data = blk.samples(t_all, rng)
-            src_data_parts.append(data.ravel())
-            src_off[ui] = offset
-            src_len[ui] = data.size
-            offset += data.size
-        src_data = np.concatenate(src_data_parts) if src_data_parts else np.zeros(0)
-        first = k_start if k_start % every == 0 else k_start + (every - k_start % every)
-        log_steps = np.arange(first, k_start + nsteps, every)
-        log = np.zeros((len(log_steps), len(self.probe_idx)))
+        k_end = k_start + nsteps
+        srcs = self._sources_for(inputs, seed, k_start, nsteps)
+        n_rows = _rows(k_start, k_end, every)
+        npr = len(self.probe_idx)
+        widths = [b - a for a, b in self.probe_slices]
+        units = dict(zip(self.probe_names, self.probe_units))
+        writer = None
+        if stream_to is not None:
+            writer = _Writer(stream_to, self.probe_names, widths, units, self.dt, every, compression)
+            log = np.zeros((_rows(0, CHUNK, every) + 1, npr))
+        else:
+            log = np.zeros((n_rows, npr))
         max_in = int(self.in_len.max()) if len(self.in_len) else 0
         max_x = int(self.x_len.max()) if len(self.x_len) else 0
-        scratch_u = np.zeros(max(max_in, 1))
+        scratch_u = np.zeros(2 * max(max_in, 1))
         scratch_x = np.zeros(max(max_x, 1))
+        src_off = np.zeros(len(self.kind), np.int64)
+        src_len = np.zeros(len(self.kind), np.int64)
         show = progress
         t_wall = _time.perf_counter()
         bar = None
         k = k_start
-        k_end = k_start + nsteps
         row = 0
         try:
             while k < k_end:
                 k1 = min(k + CHUNK, k_end)
-                # rows logged in this chunk
-                r1 = row + int(np.count_nonzero((log_steps >= k) & (log_steps < k1)))
-                status, kf, bf = self._run_chunk(k, k1, k_start, x, sig, src_off, src_data, src_len,
-                                                 every, log[row:r1], scratch_u, scratch_x)
+                src_data = self._chunk_sources(srcs, k, k1, k_start, src_off, src_len)
+                r = _rows(k, k1, every)
+                out = log[row:row + r] if writer is None else log[:r]
+                status, kf, bf = _kernel.run(
+                    k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
+                    self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
+                    self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
+                    every, out, scratch_u, scratch_x)
                 if status != 0:
                     raise SimulationError(
                         f"simulation diverged: block {self._unit_label(bf)} produced a non-finite "
                         f"output at t = {kf * self.dt:.9g} s (step {kf})")
-                row = r1
+                if writer is not None and r:
+                    steps = _first(k, every) + every * np.arange(r)
+                    writer.append(steps * self.dt, [out[:, a] if b - a == 1 else out[:, a:b]
+                                                    for a, b in self.probe_slices])
+                row += r
                 k = k1
                 if bar is None and show is not False and k < k_end:
                     elapsed = _time.perf_counter() - t_wall
@@ -269,25 +295,66 @@ class CompiledDiagram:
                         task = bar.add_task("simulating", total=k_end - k_start)
                 if bar is not None:
                     bar.update(task, completed=k - k_start)
+        except BaseException:
+            if writer is not None:
+                writer.close()
+            raise
         finally:
             if bar is not None:
                 bar.stop()
+        final = SimulationState(step=k_end, x=x, sig=sig)
+        wall = _time.perf_counter() - t_wall
+        if writer is not None:
+            writer.close(final, wall)
+            return StreamedResult(path=writer.path, n_rows=row, names=self.probe_names, units=units,
+                                  final_state=final, dt=self.dt, log_every=every, wall_time=wall)
         signals = {}
         for name, (a, b) in zip(self.probe_names, self.probe_slices):
             signals[name] = log[:, a] if b - a == 1 else log[:, a:b]
-        return SimulationResult(
-            time=log_steps * self.dt, signals=signals, units=dict(zip(self.probe_names, self.probe_units)),
-            final_state=SimulationState(step=k_end, x=x, sig=sig), dt=self.dt, log_every=every,
-            wall_time=_time.perf_counter() - t_wall,
-        )
+        time = (_first(k_start, every) + every * np.arange(n_rows)) * self.dt
+        return SimulationResult(time=time, signals=signals, units=units, final_state=final, dt=self.dt,
+                                log_every=every, wall_time=wall)
 
-    def _run_chunk(self, k, k1, k_start, x, sig, src_off, src_data, src_len, every, log, su, sx):
-        # source samples are indexed from the start of this run: shift offsets by the chunk start
-        off = src_off + (k - k_start) * np.where(src_len > 0, self.out_len, 0)
-        return _kernel.run(k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
-                           self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
-                           self.x_off, x, self.period, off, src_data, src_len, sig, self.probe_idx,
-                           every, log, su, sx)
+    def _sources_for(self, inputs, seed, k_start, nsteps):
+        """(unit, block, generator) per source, with this run's overrides, checked for length."""
+        from piezokit.sim.blocks import Source
+
+        overrides = dict(inputs or {})
+        names = {blk.name for _, blk in self.sources}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ParameterError(f"inputs: no source block named {unknown[0]!r}; sources are {sorted(names)}")
+        out = []
+        for n_src, (ui, blk) in enumerate(self.sources):
+            if blk.name in overrides:
+                blk = Source(overrides[blk.name], blk.name, width=blk.outputs[0].width, unit=blk.unit,
+                             hold=blk.hold)
+            blk.check_steps(nsteps)
+            out.append((ui, blk, np.random.default_rng([seed, n_src, k_start])))
+        return out
+
+    def _chunk_sources(self, srcs, k, k1, k_start, src_off, src_len):
+        """Samples of every source for steps k..k1 (one row more than the chunk: the next
+        sample, read by linear groups that interpolate a ``linear`` source), flat."""
+        parts = []
+        offset = 0
+        t = np.arange(k, k1 + 1) * self.dt
+        for ui, blk, rng in srcs:
+            if blk.hold == "linear":
+                data = blk.chunk(k - k_start, t, rng, self.dt)
+            else:  # held sources never need the next sample; noise draws exactly one per step
+                data = blk.chunk(k - k_start, t[:-1], rng, self.dt)
+                data = np.vstack([data, data[-1:]])
+            w = blk.outputs[0].width
+            if data.shape != (k1 - k + 1, w):
+                raise ParameterError(f"{blk.name}: samples of shape {data.shape}, expected ({k1 - k + 1}, {w})")
+            if not np.all(np.isfinite(data)):
+                raise ParameterError(f"{blk.name}: samples contain NaN or inf")
+            parts.append(data.ravel())
+            src_off[ui] = offset
+            src_len[ui] = data.size
+            offset += data.size
+        return np.concatenate(parts) if parts else np.zeros(1)
 
     def _unit_label(self, ui: int) -> str:
         name = self.unit_names[ui]
