@@ -134,6 +134,26 @@ def _gather(in_idx, io, ni, sig, u):
 
 
 @njit(cache=True)
+def _foh_increments(ip, po, nf, m, na, xo, x, u, src_off, src_data, out_len, row_next):
+    """u[m + i] = δ of the i-th first-order-hold input: read ahead (a source's next sample)
+    or predicted (w_k − w_{k−1}, zero on the first step of a run from rest). The previous
+    inputs and a started flag live after the group's augmented state, at x[xo + na:]."""
+    xp = xo + na
+    started = x[xp + nf] != 0.0
+    for i in range(nf):
+        e = po + 4 + 4 * i
+        uj = u[ip[e]]
+        if ip[e + 1] == 2:
+            sb = ip[e + 2]
+            d = src_data[src_off[sb] + row_next * out_len[sb] + ip[e + 3]] - uj
+        else:
+            d = uj - x[xp + i] if started else 0.0
+            x[xp + i] = uj
+        u[m + i] = d
+    x[xp + nf] = 1.0
+
+
+@njit(cache=True)
 def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
         fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
         sig, probe_idx, log_every, log, scratch_u, scratch_x):
@@ -273,8 +293,13 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 n = ip[po]
                 if n > 0:
                     m = ip[po + 1]
+                    nf = ip[po + 3]
+                    xo = x_off[b]
                     _gather(in_idx, in_off[b], in_len[b], sig, scratch_u)
-                    _lti_update_aug(fp, fp_off[b], n, n + out_len[b], m, x, x_off[b], scratch_u, scratch_x)
+                    if nf > 0:
+                        _foh_increments(ip, po, nf, m, n + out_len[b], xo, x, scratch_u,
+                                        src_off, src_data, out_len, k + 1 - k0)
+                    _lti_update_aug(fp, fp_off[b], n, n + out_len[b], m + nf, x, xo, scratch_u, scratch_x)
             elif kd == _DELAY:
                 xo = x_off[b]
                 no = out_len[b]

@@ -144,9 +144,17 @@ class CompiledDiagram:
             pk = u.packed
             owner_x[u.name] = nx
             shared = owner_x[u.state_of] if u.state_of is not None else nx
+            ipu = pk.ip
+            if pk.kind == kinds.LTI and len(ipu) > 3 and ipu[3] > 0:
+                # first-order-hold inputs read ahead from a source: where its samples are
+                ipu = ipu.copy()
+                for e in range(int(ipu[3])):
+                    key = u.inputs[int(ipu[4 + 4 * e])]
+                    ipu[6 + 4 * e] = producer[key]
+                    ipu[7 + 4 * e] = sig_of[key] - out_off[producer[key]]
             fp_off.append(nf); ip_off.append(ni); x_off.append(shared); x_len.append(len(pk.x0))
-            fps.append(pk.fp); ips.append(pk.ip); xs.append(pk.x0)
-            nf += len(pk.fp); ni += len(pk.ip); nx += len(pk.x0)
+            fps.append(pk.fp); ips.append(ipu); xs.append(pk.x0)
+            nf += len(pk.fp); ni += len(ipu); nx += len(pk.x0)
         probe_idx, probe_slices = [], []
         for pr in probes:
             start = len(probe_idx)

@@ -26,7 +26,8 @@ from piezokit import _validate as V
 from piezokit.errors import DiagramError
 from piezokit.sim import kinds
 from piezokit.sim.blocks import (
-    LTI, Block, LinearBlock, NonlinearBlock, Packed, SourceBlock,
+    LTI, Block, DeadZone, Delay, LinearBlock, NonlinearBlock, Packed, Product, Quantizer, Saturation,
+    SourceBlock, Switch,
 )
 from piezokit.sim.ports import InputPort, OutputPort
 
@@ -149,6 +150,7 @@ class Diagram:
             for e in pr.port.indices:
                 needed.add((pr.port.block.name, pr.port.index, e))
 
+        held = _held_outputs(blocks, self._wires, merged, find)
         units: list[Unit] = []
         groups: dict[str, list[Block]] = {}
         for b in blocks:
@@ -157,8 +159,65 @@ class Diagram:
             else:
                 units.append(_single_unit(b, self.dt, self._wires))
         for members in groups.values():
-            units.extend(_merge_linear(members, self._wires, needed, self.dt))
+            units.extend(_merge_linear(members, self._wires, needed, self.dt, held))
         return CompiledDiagram.from_units(self.dt, units, probes)
+
+
+#: Blocks whose output is constant between plant steps by construction (an ADC); sampled
+#: LTI systems (a DAC) and ``zoh`` sources are held too.
+_HOLDERS = (Quantizer,)
+#: Memoryless or delaying blocks whose output is held when all their inputs are.
+_PASS_HOLD = (Saturation, DeadZone, Delay, Switch, Product)
+
+
+def _held_outputs(blocks, wires, merged, find) -> set[str]:
+    """Names of the blocks whose outputs are held (piecewise constant) between plant steps.
+
+    The rule that decides how a merged linear group sees each of its external inputs
+    between steps: a held input is held (ZOH: exact for a DAC), any other input is taken as a
+    ramp (first-order hold; see :func:`_merge_linear`). Held are: ``zoh`` sources (steps,
+    noise, arrays of samples), sampled linear systems (their output is a DAC's), quantizers,
+    and saturations, dead zones, delays, switches, products and static linear groups whose
+    inputs are all held.
+    """
+    by_name = {b.name: b for b in blocks}
+    held: set[str] = set()
+    for b in blocks:
+        if isinstance(b, SourceBlock):
+            if b.hold == "zoh":
+                held.add(b.name)
+        elif isinstance(b, LTI) and b.is_sampled:
+            held.add(b.name)
+        elif isinstance(b, _HOLDERS):
+            held.add(b.name)
+    group_states: dict[str, int] = {}
+    for b in blocks:
+        if merged(b):
+            g = find(b.name)
+            group_states[g] = group_states.get(g, 0) + b.matrices()[0].shape[0]
+
+    def ext_inputs(b):
+        if merged(b):  # every input of the group that comes from outside it
+            g = find(b.name)
+            return [src.block.name for (dn, _, _), (src, _) in wires.items()
+                    if merged(by_name[dn]) and find(dn) == g and not (merged(src.block) and find(src.block.name) == g)]
+        return [src.block.name for (dn, _, _), (src, _) in wires.items() if dn == b.name]
+
+    changed = True
+    while changed:
+        changed = False
+        for b in blocks:
+            if b.name in held:
+                continue
+            if merged(b):
+                ok = group_states[find(b.name)] == 0
+            else:
+                ok = isinstance(b, _PASS_HOLD)
+            srcs = ext_inputs(b) if ok else []
+            if ok and srcs and all(s in held for s in srcs):
+                held.add(b.name)
+                changed = True
+    return held
 
 
 def _src_of(wires, b: Block):
@@ -169,6 +228,14 @@ def _src_of(wires, b: Block):
             src, se = wires[(b.name, p.index, e)]
             out.append((src.block.name, src.index, se))
     return out
+
+
+def _block_of(wires, key):
+    """The block that produces the output element ``key`` = (block, port, element)."""
+    for src, _ in wires.values():
+        if src.block.name == key[0]:
+            return src.block
+    return None
 
 
 def _all_outputs(b: Block):
@@ -204,6 +271,24 @@ def _pack_lti(a, b, c, d) -> np.ndarray:
     return np.concatenate([np.ascontiguousarray(m.T).ravel() for m in (a, b, c, d)]).astype(np.float64)
 
 
+def foh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact discretization for an input that is a ramp over each step.
+
+    With u(t_k + s) = u_k + (s/dt) δ_k on 0 <= s <= dt, x_{k+1} = Ad x_k + Bd u_k + G δ_k where
+    Ad = e^{A dt}, Bd = ∫_0^dt e^{A (dt−s)} ds B (the ZOH input matrix) and
+    G = ∫_0^dt e^{A (dt−s)} (s/dt) ds B (from one matrix exponential).
+    """
+    n, m = b.shape
+    if n == 0:
+        return a.copy(), b.copy(), b.copy()
+    big = np.zeros((n + 2 * m, n + 2 * m))
+    big[:n, :n] = a * dt
+    big[:n, n:n + m] = b * dt
+    big[n:n + m, n + m:] = np.eye(m)
+    e = scipy.linalg.expm(big)
+    return e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
+
+
 def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretization: Ad = e^{A dt}, Bd = ∫_0^dt e^{A s} ds B."""
     n, m = b.shape
@@ -229,8 +314,15 @@ def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-def _merge_linear(members, wires, needed, dt):
-    """Merge wired continuous linear blocks into one ZOH-discretized unit.
+def _merge_linear(members, wires, needed, dt, held=frozenset()):
+    """Merge wired continuous linear blocks into one exactly discretized unit.
+
+    Each external input w_j is seen between plant steps either as held (ZOH: its producer is
+    in ``held``, see :func:`_held_outputs`) or as a ramp to its next value (first-order
+    hold): x_{k+1} = Ad x_k + Bd w_k + G δ_k (:func:`foh`), with δ_k = w_{k+1} − w_k read ahead
+    for a ``linear`` source, and predicted as δ_k = w_k − w_{k−1} for the output of a
+    nonlinear block (its next value is not known yet; the prediction error is O(dt²), so the
+    coupled loop is second-order in dt).
 
     With stacked member matrices (A, B, C, D), member inputs u = M y + E w (y: member outputs,
     w: external inputs), the outputs solve (I − D M) y = C x + D E w, so
@@ -281,7 +373,7 @@ def _merge_linear(members, wires, needed, dt):
             break
         cur = nxt
     keep = [i for i, k in enumerate(y_keys) if k in needed]
-    ad, bd = zoh(ag, bg, dt)
+    ad, bd, gd = foh(ag, bg, dt)
     label = members[0].name if len(members) == 1 else "+".join(b.name for b in members)
     mnames = tuple(b.name for b in members)
     # Outputs that depend on no input at this step are computed by the state-owning unit; each
@@ -291,14 +383,23 @@ def _merge_linear(members, wires, needed, dt):
     direct = [i for i in keep if cur[i].any()]
     m = len(ext)
     c_plain = cg[plain]
+    # first-order-hold inputs: (input index, mode 1 predicted / 2 read ahead from a source)
+    foh_in = [] if nx == 0 else [
+        (j, 2 if isinstance(_block_of(wires, s), SourceBlock) else 1)
+        for j, s in enumerate(ext) if s[0] not in held and np.any(bg[:, j] != 0)]
     a_aug = np.vstack([ad, c_plain @ ad])
     b_aug = np.vstack([bd, c_plain @ bd])
-    fp_main = np.concatenate([np.ascontiguousarray(a_aug.T).ravel(), np.ascontiguousarray(b_aug.T).ravel()])
+    g_aug = np.vstack([gd, c_plain @ gd])[:, [j for j, _ in foh_in]]
+    fp_main = np.concatenate([np.ascontiguousarray(a_aug.T).ravel(), np.ascontiguousarray(b_aug.T).ravel(),
+                              np.ascontiguousarray(g_aug.T).ravel()])
     if nx == 0:  # a static group: its outputs all have feedthrough, or it has none
         fp_main = np.zeros(0)
+    nf = len(foh_in)
+    # ip: [n, m, p, nf, then per FOH input (j, mode, producer unit, element) - the last two
+    # are filled in by the compiler]; state: [x, y_plain, previous inputs (nf), started flag]
+    ip = np.array([nx, m, len(plain), nf] + [v for j, mode in foh_in for v in (j, mode, -1, -1)], np.int64)
     main = Unit(name=label, members=mnames,
-                packed=Packed(kinds.LTI, fp_main, np.array([nx, m, len(plain)], np.int64),
-                              np.zeros(nx + len(plain)), False),
+                packed=Packed(kinds.LTI, fp_main, ip, np.zeros(nx + len(plain) + (nf + 1 if nf else 0)), False),
                 inputs=ext, outputs=[y_keys[i] for i in plain],
                 feedthrough=np.zeros((len(plain), m), bool), continuous=(ag, bg, cg[keep], dg[keep]))
     units = [main]
