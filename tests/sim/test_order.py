@@ -45,14 +45,15 @@ def test_smooth_source_is_interpolated_like_forced_response():
     """A function source is seen as a ramp between samples: the group is then exact for the
     piecewise-linear input that control.forced_response integrates."""
     dt = 2e-6
-    res = _open_loop(sim.Source(lambda t: np.sin(2 * np.pi * 3e3 * t), "u"), SYS, dt).simulate(2e-3)
+    src = sim.Source(lambda t: np.sin(2 * np.pi * 3e3 * t), "u", hold="linear")
+    res = _open_loop(src, SYS, dt).simulate(2e-3)
     ref = control.forced_response(SYS, res.time, res["u"])
     assert np.abs(res["y"] - ref.outputs).max() < 1e-11 * np.abs(ref.outputs).max()
 
 
 @pytest.mark.parametrize("make", [
     lambda v: sim.Source(v, "u"),                       # an array of samples: held like a DAC's
-    lambda v: sim.Source(lambda t: v[np.rint(t / 2e-6).astype(int)], "u", hold="zoh"),
+    lambda v: sim.Source(lambda t: v[np.rint(t / 2e-6).astype(int)], "u"),  # functions: held by default
 ])
 def test_held_inputs_stay_zoh(make):
     dt = 2e-6

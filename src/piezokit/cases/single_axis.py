@@ -148,8 +148,10 @@ def build(sc: Scenario) -> sim.Diagram:
     """The loop as a :class:`~piezokit.sim.Diagram` (probes: ref, v_x, u, v_amp, v_p, z_p, z_ref)."""
     d = sim.Diagram(sc.sim.dt)
     rng_v = sc.sensor.gain * sc.reference.range
-    ref = d.add(sim.Source(lambda t: rng_v * triangle(t, sc.reference.line_rate), "ref", unit="V"))
-    zref = d.add(sim.Source(lambda t: sc.reference.range * triangle(t, sc.reference.line_rate), "z_ref", unit="m"))
+    ref = d.add(sim.Source(lambda t: rng_v * triangle(t, sc.reference.line_rate), "ref", unit="V",
+                           hold="linear"))
+    zref = d.add(sim.Source(lambda t: sc.reference.range * triangle(t, sc.reference.line_rate), "z_ref", unit="m",
+                            hold="linear"))
     err = d.add(sim.Sum("+-", "err", unit="V"))
     pi = d.add(sim.LTI(controller(sc.controller), "pi", unit="V"))
     amp = d.add(sim.LTI(dyn.first_order_lag(sc.amplifier.gain, dyn.hz(sc.amplifier.bandwidth_hz)), "amp", unit="V"))

@@ -7,9 +7,11 @@ its own copy of the state, so one compiled diagram serves sweeps and Monte Carlo
 from __future__ import annotations
 
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from piezokit import _validate as V
 from piezokit.errors import DiagramError, ParameterError, SimulationError
@@ -142,6 +144,7 @@ class CompiledDiagram:
         owner_x: dict[str, int] = {}
         for u in units:
             pk = u.packed
+            kinds.check_code(pk.kind, u.name)
             owner_x[u.name] = nx
             shared = owner_x[u.state_of] if u.state_of is not None else nx
             ipu = pk.ip
@@ -277,11 +280,13 @@ class CompiledDiagram:
                 src_data = self._chunk_sources(srcs, k, k1, k_start, src_off, src_len)
                 r = _rows(k, k1, every)
                 out = log[row:row + r] if writer is None else log[:r]
-                status, kf, bf = _kernel.run(
-                    k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
-                    self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
-                    self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
-                    every, out, scratch_u, scratch_x)
+                with warnings.catch_warnings():  # the kind tuple is numba's "first-class functions"
+                    warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+                    status, kf, bf = _kernel.run(
+                        k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
+                        self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
+                        self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
+                        every, out, scratch_u, scratch_x)
                 if status != 0:
                     raise SimulationError(
                         f"simulation diverged: block {self._unit_label(bf)} produced a non-finite "

@@ -26,8 +26,7 @@ from piezokit import _validate as V
 from piezokit.errors import DiagramError
 from piezokit.sim import kinds
 from piezokit.sim.blocks import (
-    LTI, Block, DeadZone, Delay, LinearBlock, NonlinearBlock, Packed, Product, Quantizer, Saturation,
-    SourceBlock, Switch,
+    LTI, Block, LinearBlock, NonlinearBlock, Packed, SourceBlock,
 )
 from piezokit.sim.ports import InputPort, OutputPort
 
@@ -163,22 +162,17 @@ class Diagram:
         return CompiledDiagram.from_units(self.dt, units, probes)
 
 
-#: Blocks whose output is constant between plant steps by construction (an ADC); sampled
-#: LTI systems (a DAC) and ``zoh`` sources are held too.
-_HOLDERS = (Quantizer,)
-#: Memoryless or delaying blocks whose output is held when all their inputs are.
-_PASS_HOLD = (Saturation, DeadZone, Delay, Switch, Product)
-
-
 def _held_outputs(blocks, wires, merged, find) -> set[str]:
     """Names of the blocks whose outputs are held (piecewise constant) between plant steps.
 
     The rule that decides how a merged linear group sees each of its external inputs
     between steps: a held input is held (ZOH: exact for a DAC), any other input is taken as a
     ramp (first-order hold; see :func:`_merge_linear`). Held are: ``zoh`` sources (steps,
-    noise, arrays of samples), sampled linear systems (their output is a DAC's), quantizers,
-    and saturations, dead zones, delays, switches, products and static linear groups whose
-    inputs are all held.
+    noise, arrays of samples, functions unless declared ``linear``), sampled linear systems
+    (their output is a DAC's), blocks whose ``hold_rule`` is ``"hold"`` (quantizers), and
+    blocks whose ``hold_rule`` is ``"pass"`` (memoryless or rate-independent: saturation,
+    dead zone, delay, switch, product, tunneling, Bouc-Wen, the rate-independent hysteresis
+    operators) and static linear groups, when all their inputs are held.
     """
     by_name = {b.name: b for b in blocks}
     held: set[str] = set()
@@ -188,7 +182,7 @@ def _held_outputs(blocks, wires, merged, find) -> set[str]:
                 held.add(b.name)
         elif isinstance(b, LTI) and b.is_sampled:
             held.add(b.name)
-        elif isinstance(b, _HOLDERS):
+        elif isinstance(b, NonlinearBlock) and b.hold_rule == "hold":
             held.add(b.name)
     group_states: dict[str, int] = {}
     for b in blocks:
@@ -212,7 +206,7 @@ def _held_outputs(blocks, wires, merged, find) -> set[str]:
             if merged(b):
                 ok = group_states[find(b.name)] == 0
             else:
-                ok = isinstance(b, _PASS_HOLD)
+                ok = isinstance(b, NonlinearBlock) and b.hold_rule == "pass"
             srcs = ext_inputs(b) if ok else []
             if ok and srcs and all(s in held for s in srcs):
                 held.add(b.name)

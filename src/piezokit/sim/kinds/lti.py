@@ -1,0 +1,149 @@
+"""Continuous linear blocks (:class:`LTI` with dt = 0, :class:`Gain`, :class:`Sum`), merged at build
+time into groups (:func:`piezokit.sim.diagram._merge_linear`); this kind is a group's state.
+
+The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ`` is stored
+transposed: ``[A_d; C A_d]^T`` (n×(n+p)), ``[B_d; C B_d]^T`` (m×(n+p)), ``[G; C G]^T``
+(nf×(n+p)) for the nf first-order-hold inputs. The state holds ``[x; y]``, so the output phase
+is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input].
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+from numba import njit
+
+from piezokit import _validate as V
+from piezokit.errors import ParameterError
+from piezokit.sim.base import LinearBlock
+from piezokit.sim.kinds import _linear as _la
+
+CODE = 2
+NAME = "lti"
+
+
+def _as_statespace(name: str, sys) -> control.StateSpace:
+    if isinstance(sys, control.TransferFunction):
+        sys = control.ss(sys)
+    if not isinstance(sys, control.StateSpace):
+        raise ParameterError(
+            f"{name}: expected a python-control StateSpace or TransferFunction, got {type(sys).__name__}"
+        )
+    for m, lab in ((sys.A, "A"), (sys.B, "B"), (sys.C, "C"), (sys.D, "D")):
+        if not np.all(np.isfinite(np.asarray(m, dtype=float))):
+            raise ParameterError(f"{name}: matrix {lab} contains NaN or inf")
+    return sys
+
+
+
+class LTI(LinearBlock):
+    """A linear system from python-control.
+
+    Continuous systems (``sys.dt == 0``) are discretized exactly by ZOH at the plant step
+    (after merging with the linear blocks they are wired to). Discrete systems
+    (``sys.dt > 0``) run at their own sample period, which must be a whole multiple of the
+    plant step, and hold their output between samples (a DAC).
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        The system. Its input and output counts set the port widths.
+    name : str
+        Block name.
+    unit : str
+        Unit of the outputs.
+    """
+
+    def __init__(self, sys, name: str, *, unit: str = "") -> None:
+        sys = _as_statespace(name, sys)
+        if sys.dt is True:
+            raise ParameterError(f"{name}: a discrete system needs a numeric sample period, got dt=True")
+        self.sys = sys
+        self.sample_period = float(sys.dt) if sys.dt else 0.0
+        super().__init__(name, (sys.ninputs,), (sys.noutputs,), unit=unit)
+
+    @property
+    def is_sampled(self) -> bool:
+        """True for a discrete-time system (runs at its own sample period)."""
+        return self.sample_period > 0
+
+    def matrices(self):
+        s = self.sys
+        return (np.asarray(s.A, float).reshape(s.nstates, s.nstates),
+                np.asarray(s.B, float).reshape(s.nstates, s.ninputs),
+                np.asarray(s.C, float).reshape(s.noutputs, s.nstates),
+                np.asarray(s.D, float).reshape(s.noutputs, s.ninputs))
+
+
+class Gain(LinearBlock):
+    """Static gain y = K u (K scalar or matrix).
+
+    Parameters
+    ----------
+    gain : float or array_like, shape (p, m)
+        The gain; a scalar applies to each of ``width`` elements.
+    """
+
+    def __init__(self, gain, name: str, *, width: int = 1, unit: str = "") -> None:
+        k = np.asarray(gain, dtype=float)
+        if k.ndim == 0:
+            w = V.integer("width", width, minimum=1)
+            k = float(V.real("gain", float(k))) * np.eye(w)
+        elif k.ndim != 2:
+            raise ParameterError(f"gain: expected a scalar or a 2-D matrix, got shape {k.shape}")
+        if not np.all(np.isfinite(k)):
+            raise ParameterError("gain: contains NaN or inf")
+        self.k = k
+        super().__init__(name, (k.shape[1],), (k.shape[0],), unit=unit)
+
+    def matrices(self):
+        p, m = self.k.shape
+        return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), self.k.copy()
+
+
+class Sum(LinearBlock):
+    """Summing junction y = Σ s_i u_i.
+
+    Parameters
+    ----------
+    signs : str
+        One ``+`` or ``-`` per input port, e.g. ``"+-"`` for a tracking error r − y.
+    width : int
+        Number of elements of each input and of the output.
+    """
+
+    def __init__(self, signs: str, name: str, *, width: int = 1, unit: str = "") -> None:
+        if not isinstance(signs, str) or not signs or set(signs) - {"+", "-"}:
+            raise ParameterError(f"signs: expected a string of '+' and '-', got {signs!r}")
+        w = V.integer("width", width, minimum=1)
+        self.signs = signs
+        self.width = w
+        super().__init__(name, [w] * len(signs), (w,), unit=unit)
+
+    def matrices(self):
+        w = self.width
+        d = np.hstack([(1.0 if s == "+" else -1.0) * np.eye(w) for s in self.signs])
+        return np.zeros((0, 0)), np.zeros((0, d.shape[1])), np.zeros((w, 0)), d
+
+
+@njit(inline="always")
+def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
+           src_off, src_data, out_len, phase, period):
+    """Copy the outputs held in the augmented state."""
+    n = ip[po]
+    for i in range(no):
+        sig[so + i] = x[xo + n + i]
+
+
+@njit(inline="always")
+def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
+           src_off, src_data, out_len, phase, period):
+    """Advance the group's augmented state over the step."""
+    n = ip[po]
+    if n > 0:
+        m = ip[po + 1]
+        nf = ip[po + 3]
+        _la.gather(in_idx, io, ni, sig, su)
+        if nf > 0:
+            _la.foh_increments(ip, po, nf, m, n + no, xo, x, su, src_off, src_data, out_len, k + 1 - k0)
+        _la.update_aug(fp, fo, n, n + no, m + nf, x, xo, su, sx)
