@@ -7,15 +7,13 @@ its own copy of the state, so one compiled diagram serves sweeps and Monte Carlo
 from __future__ import annotations
 
 import time as _time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from piezokit import _validate as V
 from piezokit.errors import DiagramError, ParameterError, SimulationError
-from piezokit.sim import _kernel, kinds
+from piezokit.sim import kinds
 from piezokit.sim.blocks import Packed
 from piezokit.sim.result import SimulationResult, SimulationState, StreamedResult, _Writer
 
@@ -269,6 +267,8 @@ class CompiledDiagram:
         scratch_x = np.zeros(max(max_x, 1))
         src_off = np.zeros(len(self.kind), np.int64)
         src_len = np.zeros(len(self.kind), np.int64)
+        from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)
+
         show = progress
         t_wall = _time.perf_counter()
         bar = None
@@ -280,13 +280,11 @@ class CompiledDiagram:
                 src_data = self._chunk_sources(srcs, k, k1, k_start, src_off, src_len)
                 r = _rows(k, k1, every)
                 out = log[row:row + r] if writer is None else log[:r]
-                with warnings.catch_warnings():  # the kind tuple is numba's "first-class functions"
-                    warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-                    status, kf, bf = _kernel.run(
-                        k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
-                        self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
-                        self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
-                        every, out, scratch_u, scratch_x)
+                status, kf, bf = _kernel.run(
+                    k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
+                    self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
+                    self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
+                    every, out, scratch_u, scratch_x)
                 if status != 0:
                     raise SimulationError(
                         f"simulation diverged: block {self._unit_label(bf)} produced a non-finite "

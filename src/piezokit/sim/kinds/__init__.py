@@ -9,10 +9,11 @@ with one signature (see :mod:`piezokit.sim._kernel`):
 - ``update(...)`` (optional): phase 2, after all outputs — advance the state over the plant
   step from the inputs of step k.
 
-:data:`REGISTRY` drives the kernel's dispatch (``numba.literal_unroll`` over
-:data:`OUTPUTS` and :data:`UPDATES`, one cached kernel for all diagrams), the build-time
-check of packed kinds (:func:`check_code`) and the list of kinds in the docs (:func:`table`).
-Adding a kind is one module here and one line in :data:`REGISTRY` (``docs/develop.md``).
+:data:`REGISTRY` drives the kernel's dispatch (``sim/_kernel.py`` is generated from it by
+``python -m piezokit.sim.kinds``, see :mod:`._codegen`: one cached kernel for all diagrams),
+the build-time check of packed kinds (:func:`check_code`) and the list of kinds in the docs
+(:func:`table`). Adding a kind is one module here, one line in :data:`REGISTRY`, and the
+regeneration command (``docs/develop.md``).
 """
 
 from __future__ import annotations
@@ -48,11 +49,6 @@ PRODUCT = product.CODE
 #: Name of each kind, by code.
 NAMES = {m.CODE: m.NAME for m in REGISTRY}
 
-#: (code, output function) of every kind, for the kernel's phase 1.
-OUTPUTS = tuple((m.CODE, m.output) for m in REGISTRY)
-#: (code, update function) of the kinds with a state advanced at the plant step (phase 2).
-UPDATES = tuple((m.CODE, m.update) for m in REGISTRY if hasattr(m, "update"))
-
 if len(NAMES) != len(REGISTRY):  # pragma: no cover - a registry edit gone wrong
     raise RuntimeError("piezokit.sim.kinds: two kinds share a code")
 
@@ -68,6 +64,7 @@ def table() -> str:
     """Markdown table of the registered kinds (code, name, first line of the module's doc)."""
     rows = ["| code | kind | what it computes |", "|---|---|---|"]
     for m in sorted(REGISTRY, key=lambda m: m.CODE):
-        first = " ".join((m.__doc__ or "").strip().split("\n\n")[0].split())
+        text = " ".join((m.__doc__ or "").strip().split("\n\n")[0].split())
+        first = text.split(". ")[0].rstrip(".").replace(":class:", "").replace(":mod:", "").replace(":func:", "")
         rows.append(f"| {m.CODE} | `{m.NAME}` | {first} |")
     return "\n".join(rows)
