@@ -308,6 +308,17 @@ def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
     return out
 
 
+def _ranges(cols: np.ndarray, n: int) -> list[int]:
+    """Per column c of ``cols`` (rows: n states, then outputs), the row ranges holding its
+    nonzeros: [state lo, state hi, output lo, output hi] (empty ranges as lo = hi)."""
+    out: list[int] = []
+    for c in range(cols.shape[1]):
+        for lo, hi in ((0, n), (n, cols.shape[0])):
+            nz = np.flatnonzero(cols[lo:hi, c])
+            out += [lo + int(nz[0]), lo + int(nz[-1]) + 1] if len(nz) else [lo, lo]
+    return out
+
+
 def _merge_linear(members, wires, needed, dt, held=frozenset()):
     """Merge wired continuous linear blocks into one exactly discretized unit.
 
@@ -391,7 +402,9 @@ def _merge_linear(members, wires, needed, dt, held=frozenset()):
     nf = len(foh_in)
     # ip: [n, m, p, nf, then per FOH input (j, mode, producer unit, element) - the last two
     # are filled in by the compiler]; state: [x, y_plain, previous inputs (nf), started flag]
-    ip = np.array([nx, m, len(plain), nf] + [v for j, mode in foh_in for v in (j, mode, -1, -1)], np.int64)
+    cols = np.hstack([a_aug, b_aug, g_aug]) if nx else np.zeros((0, 0))
+    ip = np.array([nx, m, len(plain), nf] + [v for j, mode in foh_in for v in (j, mode, -1, -1)]
+                  + _ranges(cols, nx), np.int64)
     main = Unit(name=label, members=mnames,
                 packed=Packed(kinds.LTI, fp_main, ip, np.zeros(nx + len(plain) + (nf + 1 if nf else 0)), False),
                 inputs=ext, outputs=[y_keys[i] for i in plain],

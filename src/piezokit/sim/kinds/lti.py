@@ -4,7 +4,9 @@ time into groups (:func:`piezokit.sim.diagram._merge_linear`); this kind is a gr
 The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ`` is stored
 transposed: ``[A_d; C A_d]^T`` (n×(n+p)), ``[B_d; C B_d]^T`` (m×(n+p)), ``[G; C G]^T``
 (nf×(n+p)) for the nf first-order-hold inputs. The state holds ``[x; y]``, so the output phase
-is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input].
+is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then per column
+of the transposed matrices the nonzero row ranges (state lo, hi, output lo, hi)]: the update
+skips the exact zeros outside them (merged groups are mostly block-structured).
 """
 
 from __future__ import annotations
@@ -146,4 +148,4 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
         _la.gather(in_idx, io, ni, sig, su)
         if nf > 0:
             _la.foh_increments(ip, po, nf, m, n + no, xo, x, su, src_off, src_data, out_len, k + 1 - k0)
-        _la.update_aug(fp, fo, n, n + no, m + nf, x, xo, su, sx)
+        _la.update_ranges(fp, fo, n, n + no, m + nf, x, xo, su, sx, ip, po + 4 + 4 * nf)
