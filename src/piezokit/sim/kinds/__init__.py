@@ -1,8 +1,7 @@
 """The registry of block kinds: one module per kind, one tuple that lists them.
 
 Each kind module holds its block class(es), its integer ``CODE``, its ``NAME``, and the
-``@njit(inline="always")`` functions the compiled kernel calls for a unit of that kind, all
-with one signature (see :mod:`piezokit.sim._kernel`):
+``@njit`` functions the compiled kernel calls for a unit of that kind, all with one signature (see :mod:`piezokit.sim._kernel`):
 
 - ``output(...)`` (required): phase 1 of a step, in topological order — write the unit's
   outputs into ``sig`` (operator-like kinds also advance their memory here);

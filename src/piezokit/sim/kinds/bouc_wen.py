@@ -38,7 +38,7 @@ class BoucWen(NonlinearBlock):
         return Packed(CODE, self.params.pack(), np.zeros(0, np.int64), np.zeros(2), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance x_h exactly from the previous input to this one; y = G_h v − x_h."""

@@ -32,7 +32,7 @@ class Delay(_Elementwise):
         return Packed(CODE, np.zeros(0), np.array([n], np.int64), np.zeros(1 + n * w), False)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """The buffer row at the ring position (written N steps ago)."""
@@ -41,7 +41,7 @@ def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
         sig[so + i] = x[xo + 1 + pos * no + i]
 
 
-@njit(inline="always")
+@njit(cache=True)
 def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Store the held input in the ring buffer, advance the position."""

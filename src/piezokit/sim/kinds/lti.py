@@ -128,7 +128,7 @@ class Sum(LinearBlock):
         return np.zeros((0, 0)), np.zeros((0, d.shape[1])), np.zeros((w, 0)), d
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Copy the outputs held in the augmented state."""
@@ -137,7 +137,7 @@ def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
         sig[so + i] = x[xo + n + i]
 
 
-@njit(inline="always")
+@njit(cache=True)
 def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance the group's augmented state over the step."""

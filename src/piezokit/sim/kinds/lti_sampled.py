@@ -13,7 +13,7 @@ CODE = 3
 NAME = "lti_sampled"
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """At a sample instant: output and state update; held otherwise."""

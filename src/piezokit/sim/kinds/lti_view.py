@@ -12,7 +12,7 @@ CODE = 11
 NAME = "lti_view"
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """y = C x + D u."""

@@ -88,7 +88,7 @@ class Hysteresis(NonlinearBlock):
         return Packed(CODE, fp, np.concatenate([head, ip]), st.copy(), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance the operator's memory with the input; y = its output."""

@@ -25,7 +25,7 @@ class Product(_Elementwise):
         return Packed(CODE, np.zeros(0), np.zeros(0, np.int64), np.zeros(0), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """sig[so + i] = u0_i u1_i."""

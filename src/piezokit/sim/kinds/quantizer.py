@@ -26,7 +26,7 @@ class Quantizer(_Elementwise):
         return Packed(CODE, np.array([self.step]), np.zeros(0, np.int64), np.zeros(0), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """sig[so + i] = q floor(u_i / q + 1/2)."""

@@ -29,7 +29,7 @@ class Saturation(_Elementwise):
                       np.zeros(0), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """sig[so + i] = clip(u_i, lo, hi)."""

@@ -45,7 +45,7 @@ class Sawtooth(NonlinearBlock):
                       np.zeros(0, np.int64), np.zeros(1), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """The voltage at the current phase; the phase advances by f dt."""

@@ -180,7 +180,7 @@ class WhiteNoise(SourceBlock):
         return sigma * rng.standard_normal((len(t), self.outputs[0].width))
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Copy this step's samples."""

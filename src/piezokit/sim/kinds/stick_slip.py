@@ -37,7 +37,7 @@ class StickSlip(NonlinearBlock):
                       np.zeros(4), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance the slider over the step of the tip position; y = x_s."""

@@ -31,7 +31,7 @@ class Switch(NonlinearBlock):
         return Packed(CODE, np.array([self.threshold]), np.zeros(0, np.int64), np.zeros(0), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Select u_a or u_b by the control input."""

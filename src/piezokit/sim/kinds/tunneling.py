@@ -47,7 +47,7 @@ class Tunneling(NonlinearBlock):
                       np.zeros(0), True)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """The tunneling current of the distance input."""
