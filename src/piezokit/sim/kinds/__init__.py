@@ -1,7 +1,8 @@
 """The registry of block kinds: one module per kind, one tuple that lists them.
 
 Each kind module holds its block class(es), its integer ``CODE``, its ``NAME``, and the
-``@njit`` functions the compiled kernel calls for a unit of that kind, all with one signature (see :mod:`piezokit.sim._kernel`):
+``@njit`` functions whose bodies the compiled kernel runs for a unit of that kind (spliced
+into it by :mod:`._codegen`), all with one signature (see :mod:`piezokit.sim._kernel`):
 
 - ``output(...)`` (required): phase 1 of a step, in topological order — write the unit's
   outputs into ``sig`` (operator-like kinds also advance their memory here);
