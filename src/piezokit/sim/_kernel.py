@@ -42,7 +42,7 @@ from piezokit.sim.kinds import switch as _switch
 from piezokit.sim.kinds import tunneling as _tunneling
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
         fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
         sig, probe_idx, log_every, log, scratch_u, scratch_x):

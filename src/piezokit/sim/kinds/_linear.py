@@ -13,7 +13,7 @@ from numba import njit
 # check, and LLVM vectorizes the inner loops (measured: 3x faster than signed offsets, and
 # 5x faster than slicing 2-D views, whose reference counting dominates small systems).
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def output(fp, c0, n, m, p, x, xo, u, sig, so):
     """sig[so:so+p] = C x + D u, with C^T (n×p) at fp[c0:] followed by D^T (m×p)."""
     up = np.uint64(p)
@@ -35,13 +35,13 @@ def output(fp, c0, n, m, p, x, xo, u, sig, so):
             sig[us + i] += fp[base + i] * uj
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def update(fp, fo, n, m, x, xo, u, xn):
     """x[xo:xo+n] = A x + B u, with A^T (n×n) at fp[fo:] followed by B^T (m×n); xn scratch."""
     update_aug(fp, fo, n, n, m, x, xo, u, xn)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def update_aug(fp, fo, n, na, m, x, xo, u, xn):
     """x[xo:xo+na] = [A; CA] x[xo:xo+n] + [B; CB] u, transposed blocks (n×na), (m×na) at fp[fo:]."""
     una = np.uint64(na)
@@ -64,13 +64,13 @@ def update_aug(fp, fo, n, na, m, x, xo, u, xn):
         x[ux + i] = xn[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def gather(in_idx, io, ni, sig, u):
     for j in range(ni):
         u[j] = sig[in_idx[io + j]]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def foh_increments(ip, po, nf, m, na, xo, x, u, src_off, src_data, out_len, row_next):
     """u[m + i] = δ of the i-th first-order-hold input: read ahead (a source's next sample)
     or predicted (w_k − w_{k−1}, zero on the first step of a run from rest). The previous
@@ -91,7 +91,7 @@ def foh_increments(ip, po, nf, m, na, xo, x, u, src_off, src_data, out_len, row_
 
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def update_ranges(fp, fo, n, na, mm, x, xo, u, xn, ip, ro):
     """As :func:`update_aug` (with mm = m + nf input columns), skipping exact zeros: column c
     of the transposed matrix touches only rows [ip[ro+4c], ip[ro+4c+1]) of the state and
