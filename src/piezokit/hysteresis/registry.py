@@ -4,7 +4,7 @@ Every place that needs to know "which model kinds exist" reads :data:`OPERATORS`
 
 - serialization (:func:`piezokit.hysteresis.serialize.model_from_dict`) picks the class by
   ``kind``, and each dataclass's ``to_dict()["kind"]`` is :func:`kind_of` of its class;
-- the engine's operator codes (``piezokit.sim.blocks.OPERATOR_CODES``) are
+- the engine's operator codes (``piezokit.sim.kinds.operator.OPERATOR_CODES``) are
   :func:`engine_codes` (the numeric codes are those the kernel branches on, so they never
   change for an existing kind);
 - the command line (``piezokit fit``, ``compensate``, ``validate``) dispatches on the entries:
