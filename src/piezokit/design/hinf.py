@@ -33,11 +33,16 @@ import numpy as np
 
 from piezokit import _validate as V
 from piezokit.design import _ss
+from piezokit.design.hinf_lmi import LmiOptions, LmiReport
 from piezokit.errors import ParameterError, SynthesisError
 
 
 class RegularizationWarning(UserWarning):
     """Emitted when :func:`hinf_synthesis` adds a control or noise penalty to the plant."""
+
+
+class LmiAccuracyWarning(UserWarning):
+    """Emitted when the verified norm of an LMI controller exceeds the level it was built for."""
 
 
 class TimeLimitWarning(UserWarning):
@@ -119,6 +124,12 @@ class HinfDesign:
         Every fixed-γ attempt in order.
     converged : bool
         True when the bisection reached ``tol`` before the time limit.
+    method : str
+        ``"riccati"`` (γ bisection on SLICOT calls) or ``"lmi"`` (:mod:`hinf_lmi`).
+    lmi : LmiReport or None
+        Stage figures of the LMI synthesis (bound, coupling margin, controller norm, times).
+    note : str
+        Why ``method="auto"`` chose the LMI route (empty otherwise).
     regularization : Regularization or None
         Penalty that was added to make the problem regular, if any.
     gamma_regularized : float or None
@@ -142,6 +153,9 @@ class HinfDesign:
     gamma_regularized: float | None
     elapsed: float
     dt: float = field(default=0.0)
+    method: str = field(default="riccati")
+    lmi: "LmiReport | None" = field(default=None)
+    note: str = field(default="")
 
     @property
     def order(self) -> int:
@@ -169,6 +183,12 @@ class HinfDesign:
                 "order": self.order, "stable": self.stable, "converged": self.converged,
                 "iterations": self.iterations, "elapsed_s": self.elapsed,
                 "peak_frequency_rad_s": self.peak_frequency,
+                "method": self.method, "note": self.note,
+                "lmi": None if self.lmi is None else
+                {"gamma_lmi": self.lmi.gamma_lmi, "level": self.lmi.level,
+                 "bound": self.lmi.bound, "coupling_margin": self.lmi.coupling_margin,
+                 "controller_norm": self.lmi.controller_norm,
+                 "cpu_s": self.lmi.cpu_seconds},
                 "regularization": None if self.regularization is None else
                 {"control_penalty": self.regularization.control_penalty,
                  "noise_penalty": self.regularization.noise_penalty}}
@@ -379,7 +399,8 @@ def _parse_regularize(regularize) -> tuple[float, float] | None:
 
 def hinf_synthesis(P, nmeas: int, ncon: int, *, gamma_range: tuple[float, float] | None = None,
                    tol: float = 1e-3, time_limit: float = 20.0, regularize=None,
-                   scale: bool = True, max_iter: int = 80) -> HinfDesign:
+                   scale: bool = True, max_iter: int = 80, method: str = "riccati",
+                   lmi_options: LmiOptions | None = None) -> HinfDesign:
     """H∞ (sub)optimal controller with a verified closed-loop norm.
 
     Finds K minimizing :math:`\\gamma = \\|F_l(P, K)\\|_\\infty` with
@@ -420,6 +441,16 @@ def hinf_synthesis(P, nmeas: int, ncon: int, *, gamma_range: tuple[float, float]
         Rescale states, controls and measurements before calling SLICOT (default True).
     max_iter : int
         Cap on the bisection steps after bracketing (each is one SLICOT call).
+    method : {"riccati", "lmi", "auto"}
+        ``"riccati"`` (default): the γ bisection above. ``"lmi"``: the LMI synthesis of
+        :mod:`piezokit.design.hinf_lmi` (Gahinet-Apkarian projection lemma, cvxpy + Clarabel),
+        which needs neither A2 nor A3/A4, only A1; ``gamma_range``, ``tol``, ``time_limit``,
+        ``max_iter`` and ``regularize`` do not apply to it. ``"auto"``: Riccati first, the LMI
+        when Riccati raises for anything but A1 (A2 rank deficiency, boundary zeros, no
+        admissible γ); :attr:`HinfDesign.note` says why.
+    lmi_options : LmiOptions, optional
+        Bound on the LMI variables, backoff of the level, solver tolerances (``"lmi"`` /
+        ``"auto"`` only).
 
     Returns
     -------
@@ -433,6 +464,95 @@ def hinf_synthesis(P, nmeas: int, ncon: int, *, gamma_range: tuple[float, float]
         An assumption fails (message names it: A1…A4), γ_max of ``gamma_range`` is infeasible,
         no admissible γ was found below 1e12·‖P‖, or the time limit passed with no controller.
     """
+    if method not in ("riccati", "lmi", "auto"):
+        raise ParameterError(f"method: expected 'riccati', 'lmi' or 'auto', got {method!r}")
+    if lmi_options is not None and not isinstance(lmi_options, LmiOptions):
+        raise ParameterError(f"lmi_options: expected an LmiOptions, got {type(lmi_options).__name__}")
+    opts = lmi_options if lmi_options is not None else LmiOptions()
+    kw = dict(gamma_range=gamma_range, tol=tol, time_limit=time_limit, regularize=regularize,
+              scale=scale, max_iter=max_iter)
+    if method == "riccati":
+        return _hinf_riccati(P, nmeas, ncon, **kw)
+    if method == "lmi":
+        if regularize not in (None, False):
+            raise ParameterError("regularize: not used by method='lmi' (it needs no rank "
+                                 "condition on D12/D21); pass regularize=None")
+        return _hinf_lmi(P, nmeas, ncon, opts, note="")
+    try:
+        return _hinf_riccati(P, nmeas, ncon, **kw)
+    except SynthesisError as exc:
+        msg = str(exc)
+        if msg.startswith("A1"):
+            raise
+        return _hinf_lmi(P, nmeas, ncon, opts, note=f"Riccati failed: {msg}")
+
+
+def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
+    """The LMI route: rescale, three convex stages, map back, verify on the plant as given."""
+    from piezokit.design import hinf_lmi as L
+
+    t_start = time.monotonic()
+    a0, b0, c0, d0 = _ss.abcd(P, "P")
+    dt = _ss.timebase(P)
+    nmeas, ncon = L.lmi_sizes(b0, c0, nmeas, ncon)
+    m1 = b0.shape[1] - ncon
+    p1 = c0.shape[0] - nmeas
+    As, Bs, Cs, Ds, _, su, sy = _prescale(a0, b0, c0, d0, nmeas, ncon)
+    lam = _pbh_fail(As, Bs[:, m1:], dt, 1e-10, False)
+    if lam is not None:
+        raise SynthesisError(f"A1: (A, B2) is not stabilizable (uncontrollable mode at {lam:.6g})")
+    lam = _pbh_fail(As.T, Cs[p1:].T, dt, 1e-10, False)
+    if lam is not None:
+        raise SynthesisError(f"A1: (C2, A) is not detectable (unobservable mode at {lam:.6g})")
+    w0 = L.frequency_scale(As) if dt == 0 else 1.0
+    As, Bs = As / w0, Bs / w0
+    if dt == 0:
+        As, Bs, Cs = L.balanced_coordinates(As, Bs, Cs)
+    d22 = Ds[p1:, m1:].copy()
+    Dz = Ds.copy()
+    Dz[p1:, m1:] = 0.0
+    (kk, info), wall, cpu = L.timed(L.lmi_controller, As, Bs, Cs, Dz, nmeas, ncon, dt, opts)
+    ak, bk, ck, dk = L.remove_d22(kk, d22)
+    kk = (np.ascontiguousarray(ak * w0), np.ascontiguousarray(bk * w0 * sy[None, :]),
+          np.ascontiguousarray(ck * su[:, None]), np.ascontiguousarray((su[:, None] * dk) * sy[None, :]))
+    if not all(np.all(np.isfinite(x)) for x in kk):
+        raise SynthesisError("LMI: the reconstructed controller is not finite")
+    t0 = time.monotonic()
+    try:
+        cl = _ss.lft_lower((a0, b0, c0, d0), kk, nmeas, ncon)
+    except ParameterError as exc:
+        raise SynthesisError(f"LMI: verification failed: {exc}") from exc
+    gamma, wpk = _ss.hinf_norm_abcd(*cl, dt)
+    level = float(info["level"])
+    if not math.isfinite(gamma):
+        raise SynthesisError(f"LMI: the controller built for gamma = {level:.6g} does not "
+                             "stabilize the plant (verified closed loop unstable); try a smaller "
+                             "LmiOptions.bound or a larger backoff")
+    ok = gamma <= level * (1.0 + 1e-6)
+    steps = (BisectionStep(float(info["gamma1"]), "lmi_optimum", math.nan,
+                           f"stage 1 {info['statuses'][0]}", wall),
+             BisectionStep(level, "feasible" if ok else "norm_exceeds", float(gamma),
+                           f"stages 2-3 {info['statuses'][1]}/{info['statuses'][2]}",
+                           time.monotonic() - t0))
+    if not ok:
+        warnings.warn(f"hinf_synthesis (lmi): verified norm {gamma:.6g} exceeds the LMI level "
+                      f"{level:.6g} (solver inaccuracy); reporting the verified norm",
+                      LmiAccuracyWarning, stacklevel=3)
+    report = L.LmiReport(gamma_lmi=float(info["gamma1"]), level=level, bound=opts.bound,
+                         coupling_margin=float(info["eps"]), controller_norm=float(info["kappa"]),
+                         frequency_scale=float(w0), statuses=info["statuses"],
+                         solve_seconds=float(wall), cpu_seconds=float(cpu))
+    return HinfDesign(K=_ss.make_ss(*kk, dt), gamma=float(gamma), closed_loop=_ss.make_ss(*cl, dt),
+                      plant=P, nmeas=nmeas, ncon=ncon, level=level, gamma_lower=0.0,
+                      peak_frequency=float(wpk), history=steps, converged=bool(ok),
+                      regularization=None, gamma_regularized=None,
+                      elapsed=time.monotonic() - t_start, dt=dt, method="lmi", lmi=report,
+                      note=note)
+
+
+def _hinf_riccati(P, nmeas: int, ncon: int, *, gamma_range, tol, time_limit, regularize, scale,
+                  max_iter) -> HinfDesign:
+    """The Riccati route of :func:`hinf_synthesis` (arguments as documented there)."""
     t_start = time.monotonic()
     a0, b0, c0, d0 = _ss.abcd(P, "P")
     dt = _ss.timebase(P)
@@ -477,7 +597,7 @@ def hinf_synthesis(P, nmeas: int, ncon: int, *, gamma_range: tuple[float, float]
         if mu > 0:
             parts.append(f"noise penalty y += {mu:g}*w (D21 rank-deficient)")
         warnings.warn("hinf_synthesis regularized the plant: " + "; ".join(parts),
-                      RegularizationWarning, stacklevel=2)
+                      RegularizationWarning, stacklevel=3)
     ar, br, cr, dr = _regularize(a0, b0, c0, d0, nmeas, ncon, rho, mu)
     fails = _assumption_failures(ar, br, cr, dr, nmeas, ncon, dt, 1e-9)
     if fails:
@@ -599,7 +719,7 @@ def hinf_synthesis(P, nmeas: int, ncon: int, *, gamma_range: tuple[float, float]
     if not converged:
         warnings.warn(f"hinf_synthesis stopped at time_limit = {time_limit:g} s with bracket "
                       f"({lo:.4g}, {hi:.4g}); returning the best verified controller",
-                      TimeLimitWarning, stacklevel=2)
+                      TimeLimitWarning, stacklevel=3)
     kk = best["K"]
     cl0 = _ss.lft_lower(porig, kk, nmeas, ncon)
     gamma, wpk = _ss.hinf_norm_abcd(*cl0, dt)
