@@ -41,10 +41,6 @@ class RegularizationWarning(UserWarning):
     """Emitted when :func:`hinf_synthesis` adds a control or noise penalty to the plant."""
 
 
-class LmiAccuracyWarning(UserWarning):
-    """Emitted when the verified norm of an LMI controller exceeds the level it was built for."""
-
-
 class TimeLimitWarning(UserWarning):
     """Emitted when the γ bisection stopped at its time limit before reaching ``tol``."""
 
@@ -61,7 +57,9 @@ class BisectionStep:
         ``"feasible"`` (verified loop stable with norm ≤ level), ``"infeasible"`` (SLICOT
         reported no admissible controller), ``"unstable"`` (a controller came back but the
         verified loop is unstable), ``"norm_exceeds"`` (stable, verified norm > level) or
-        ``"error"``.
+        ``"error"``; for ``method="lmi"``: ``"lmi_optimum"`` (stage-1 optimum, ``level`` is
+        that γ, not verified), ``"rejected"`` (a level whose controller failed a stage or the
+        verification, ``message`` says which) and ``"feasible"`` (the returned controller).
     norm : float
         Verified closed-loop H∞ norm of the candidate (NaN when there is no candidate, inf when
         the loop is unstable).
@@ -511,40 +509,49 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
     d22 = Ds[p1:, m1:].copy()
     Dz = Ds.copy()
     Dz[p1:, m1:] = 0.0
-    (kk, info), wall, cpu = L.timed(L.lmi_controller, As, Bs, Cs, Dz, nmeas, ncon, dt, opts)
-    ak, bk, ck, dk = L.remove_d22(kk, d22)
-    kk = (np.ascontiguousarray(ak * w0), np.ascontiguousarray(bk * w0 * sy[None, :]),
-          np.ascontiguousarray(ck * su[:, None]), np.ascontiguousarray((su[:, None] * dk) * sy[None, :]))
-    if not all(np.all(np.isfinite(x)) for x in kk):
-        raise SynthesisError("LMI: the reconstructed controller is not finite")
+    checked = {}
+
+    def map_back(kk):
+        ak, bk, ck, dk = L.remove_d22(kk, d22)
+        return (np.ascontiguousarray(ak * w0), np.ascontiguousarray(bk * w0 * sy[None, :]),
+                np.ascontiguousarray(ck * su[:, None]),
+                np.ascontiguousarray((su[:, None] * dk) * sy[None, :]))
+
+    def verify(kk, level):
+        kb = map_back(kk)
+        if not all(np.all(np.isfinite(x)) for x in kb):
+            return "the reconstructed controller is not finite"
+        try:
+            cl = _ss.lft_lower((a0, b0, c0, d0), kb, nmeas, ncon)
+        except ParameterError as exc:
+            return f"verification failed: {exc}"
+        gamma, wpk = _ss.hinf_norm_abcd(*cl, dt)
+        if not math.isfinite(gamma):
+            return "verified closed loop unstable"
+        if gamma > level * (1.0 + 1e-6):
+            return f"verified norm {gamma:.6g} exceeds the level {level:.6g}"
+        checked.update(K=kb, cl=cl, gamma=gamma, wpk=wpk)
+        return ""
+
+    (kk, info), wall, cpu = L.timed(L.lmi_controller, As, Bs, Cs, Dz, nmeas, ncon, dt, opts,
+                                    verify)
     t0 = time.monotonic()
-    try:
-        cl = _ss.lft_lower((a0, b0, c0, d0), kk, nmeas, ncon)
-    except ParameterError as exc:
-        raise SynthesisError(f"LMI: verification failed: {exc}") from exc
-    gamma, wpk = _ss.hinf_norm_abcd(*cl, dt)
+    kk, cl, gamma, wpk = checked["K"], checked["cl"], checked["gamma"], checked["wpk"]
     level = float(info["level"])
-    if not math.isfinite(gamma):
-        raise SynthesisError(f"LMI: the controller built for gamma = {level:.6g} does not "
-                             "stabilize the plant (verified closed loop unstable); try a smaller "
-                             "LmiOptions.bound or a larger backoff")
-    ok = gamma <= level * (1.0 + 1e-6)
-    steps = (BisectionStep(float(info["gamma1"]), "lmi_optimum", math.nan,
-                           f"stage 1 {info['statuses'][0]}", wall),
-             BisectionStep(level, "feasible" if ok else "norm_exceeds", float(gamma),
-                           f"stages 2-3 {info['statuses'][1]}/{info['statuses'][2]}",
-                           time.monotonic() - t0))
-    if not ok:
-        warnings.warn(f"hinf_synthesis (lmi): verified norm {gamma:.6g} exceeds the LMI level "
-                      f"{level:.6g} (solver inaccuracy); reporting the verified norm",
-                      LmiAccuracyWarning, stacklevel=3)
+    steps = ((BisectionStep(float(info["gamma1"]), "lmi_optimum", math.nan,
+                            f"stage 1 {info['statuses'][0]}", wall),)
+             + tuple(BisectionStep(float(lv), "rejected", math.nan, why, 0.0)
+                     for lv, why in info["attempts"])
+             + (BisectionStep(level, "feasible", float(gamma),
+                              "stages 2-3 " + "/".join(info["statuses"][1:]),
+                              time.monotonic() - t0),))
     report = L.LmiReport(gamma_lmi=float(info["gamma1"]), level=level, bound=opts.bound,
                          coupling_margin=float(info["eps"]), controller_norm=float(info["kappa"]),
                          frequency_scale=float(w0), statuses=info["statuses"],
                          solve_seconds=float(wall), cpu_seconds=float(cpu))
     return HinfDesign(K=_ss.make_ss(*kk, dt), gamma=float(gamma), closed_loop=_ss.make_ss(*cl, dt),
                       plant=P, nmeas=nmeas, ncon=ncon, level=level, gamma_lower=0.0,
-                      peak_frequency=float(wpk), history=steps, converged=bool(ok),
+                      peak_frequency=float(wpk), history=steps, converged=True,
                       regularization=None, gamma_regularized=None,
                       elapsed=time.monotonic() - t_start, dt=dt, method="lmi", lmi=report,
                       note=note)

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,9 +135,11 @@ def _solve(prob, opts: LmiOptions, stage: str) -> str:
 
     tol = opts.solver_tol
     try:
-        prob.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
-                   tol_infeas_abs=tol, tol_infeas_rel=tol, max_iter=400,
-                   time_limit=opts.solver_time_limit)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": status kept
+            prob.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
+                       tol_infeas_abs=tol, tol_infeas_rel=tol, max_iter=400,
+                       time_limit=opts.solver_time_limit)
     except cp.error.SolverError as exc:
         raise SynthesisError(f"LMI {stage}: Clarabel failed ({exc})") from exc
     status = str(prob.status)
@@ -171,7 +174,7 @@ def _projected_lmis(cp, R, S, g, a, b1, b2, c1, c2, d11, d12, d21, dt):
     return _sym(wr.T @ mr @ wr), _sym(ws.T @ ms @ ws)
 
 
-def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOptions):
+def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOptions, verify):
     """Full-order controller of the (already rescaled, D22 = 0) plant by the three stages.
 
     Parameters
@@ -185,17 +188,22 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
         0 for continuous time, the sample time otherwise.
     opts : LmiOptions
         Bound, backoff and solver settings.
+    verify : callable
+        ``verify(kk, level) -> str``: empty when the controller passes the caller's closed-loop
+        check, else the reason. When stages 2-3 fail or ``verify`` rejects, they are retried at
+        a level 10× further above the stage-1 optimum (backoff capped at 0.5).
 
     Returns
     -------
     (ak, bk, ck, dk), dict
-        Controller matrices and the stage figures (``gamma1``, ``level``, ``eps``, ``kappa``,
-        ``statuses``).
+        Controller matrices and the stage figures (``gamma1``, ``level``, ``eps`` (coupling
+        margin α), ``kappa``, ``statuses``, ``attempts`` (rejected levels with reasons)).
 
     Raises
     ------
     SynthesisError
-        A stage is infeasible or the solver failed; the message names the stage.
+        Stage 1 is infeasible or the solver failed, or no level up to 1.5× the stage-1 optimum
+        gave a verified controller; the message names the stage and the reason.
     """
     import cvxpy as cp
 
@@ -223,10 +231,35 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
     if not math.isfinite(gamma1):
         raise SynthesisError("LMI stage 1 (minimize gamma): no finite gamma")
 
-    # stage 2: at the fixed level, maximize the relative coupling margin alpha in
+    attempts = []
+    backoff = opts.backoff
+    while True:
+        level = (1.0 + backoff) * max(gamma1, 1e-12)
+        for variant in (_controller_fixed, _controller_at):
+            try:
+                kk, av, kappa, st = variant(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21,
+                                            dt, R, S, In, n, ncon, nmeas, m1, p1, bnd)
+                verdict = verify(kk, level)
+            except SynthesisError as exc:
+                verdict = str(exc)
+            if verdict == "":
+                return kk, {"gamma1": gamma1, "level": level, "eps": av, "kappa": kappa,
+                            "statuses": tuple(statuses + st), "attempts": tuple(attempts)}
+            attempts.append((level, verdict))
+        if backoff >= 0.5:
+            raise SynthesisError(f"LMI: no verified controller at levels up to {level:.6g} "
+                                 f"(stage-1 optimum {gamma1:.6g}); last: {verdict}")
+        backoff = min(0.5, backoff * 10.0)
+
+
+def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
+                      nmeas, m1, p1, bnd):
+    """Stages 2a, 2b, 3 at a fixed level: (R, S) most strictly feasible, then with the
+    largest coupling margin, then the minimal-norm controller for that fixed (R, S)."""
+    statuses = []
+    # stage 2a-2b at the fixed level, maximize the relative coupling margin alpha in
     # [[R, alpha I], [alpha I, S]] >= 0 (then eig(S R) >= alpha^2, so I - S R, inverted in the
     # reconstruction, stays away from singular), with the projected LMIs strict by a margin.
-    level = (1.0 + opts.backoff) * max(gamma1, 1e-12)
     lr, ls = _projected_lmis(cp, R, S, level, a, b1, b2, c1, c2, d11, d12, d21, dt)
     # 2a: the largest uniform strictness margin at this level
     eps = cp.Variable()
@@ -285,7 +318,7 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
     cons = [_sym(big) >> 0.5 * ev * np.eye(nb),
             cp.bmat([[kappa * np.eye(n + ncon), th], [th.T, kappa * np.eye(n + nmeas)]]) >> 0]
     prob = cp.Problem(cp.Minimize(kappa), cons)
-    statuses.append(_solve(prob, opts, f"stage 3 (controller at gamma = {level:.6g})"))
+    statuses.append(_solve(prob, opts, f"stage 3 (fixed R, S: controller at gamma = {level:.6g})"))
     hv = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
     if not all(np.all(np.isfinite(x)) for x in hv):
         raise SynthesisError("LMI stage 3: non-finite controller")
@@ -304,8 +337,78 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
         raise SynthesisError("LMI stage 3: non-finite controller")
     nk = n
     kk = (tv[:nk, :nk].copy(), tv[:nk, nk:].copy(), tv[nk:, :nk].copy(), tv[nk:, nk:].copy())
-    return kk, {"gamma1": gamma1, "level": level, "eps": av, "kappa": float(kappa.value),
-                "statuses": tuple(statuses)}
+    return kk, av, float(kappa.value), statuses
+
+
+def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
+                   nmeas, m1, p1, bnd):
+    """Stage 2 at a fixed level: (controller, coupling margin α, ‖Θ̂‖, statuses)."""
+    statuses = []
+    # stage 2: at the fixed level, one program in the linearizing variables of Scherer /
+    # Gahinet-Chilali (R, S free again, so solver inaccuracy in stage 1 does not leave an
+    # inconsistent (R, S)): the coupling [[R, alpha I], [alpha I, S]] >= 0 with alpha > 1 keeps
+    # I - S R (inverted in the reconstruction) away from singular, and the minimal norm of
+    # [[Ah, Bh], [Ch, Dh]] keeps the controller poles bounded.
+    alpha = 1.0 + min(0.05, opts.backoff)
+    rv, sv = R, S
+    ah = cp.Variable((n, n))
+    bh = cp.Variable((n, nmeas))
+    ch = cp.Variable((ncon, n))
+    dh = cp.Variable((ncon, nmeas))
+    th = cp.bmat([[ah, bh], [ch, dh]])
+    a11 = a @ rv + b2 @ ch
+    a12 = a + b2 @ dh @ c2
+    a22 = sv @ a + bh @ c2
+    bb1 = b1 + b2 @ dh @ d21
+    bb2 = sv @ b1 + bh @ d21
+    cc1 = c1 @ rv + d12 @ ch
+    cc2 = c1 + d12 @ dh @ c2
+    dd = d11 + d12 @ dh @ d21
+    ip, im = np.eye(p1), np.eye(m1)
+    if dt == 0:
+        big = cp.bmat([[a11 + a11.T, a12 + ah.T, bb1, cc1.T],
+                       [a12.T + ah, a22 + a22.T, bb2, cc2.T],
+                       [bb1.T, bb2.T, -level * im, dd.T],
+                       [cc1, cc2, dd, -level * ip]])
+        big = -big
+    else:
+        pc = cp.bmat([[rv, In], [In, sv]])
+        aa = cp.bmat([[a11, a12], [ah, a22]])
+        bb = cp.vstack([bb1, bb2])
+        cc = cp.hstack([cc1, cc2])
+        z1 = np.zeros((2 * n, p1))
+        z2 = np.zeros((2 * n, m1))
+        big = cp.bmat([[pc, aa, bb, z1],
+                       [aa.T, pc, z2, cc.T],
+                       [bb.T, z2.T, level * im, dd.T],
+                       [z1.T, cc, dd, level * ip]])
+    kappa = cp.Variable()
+    nb = big.shape[0]
+    cons = [_sym(big) >> 1e-7 * level * np.eye(nb),
+            cp.bmat([[R, alpha * In], [alpha * In, S]]) >> 0, R << bnd * In, S << bnd * In,
+            cp.bmat([[kappa * np.eye(n + ncon), th], [th.T, kappa * np.eye(n + nmeas)]]) >> 0]
+    prob = cp.Problem(cp.Minimize(kappa), cons)
+    statuses.append(_solve(prob, opts, f"stage 2 (controller at gamma = {level:.6g})"))
+    rv, sv, av = _sym(R.value), _sym(S.value), alpha
+    hv = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
+    if not all(np.all(np.isfinite(x)) for x in hv):
+        raise SynthesisError("LMI stage 2: non-finite controller")
+    # recovery: N M^T = I - S R, [[Ah, Bh], [Ch, Dh]] = [[N, S B2], [0, I]] Theta [[M^T, 0], [C2 R, I]] + [[S A R, 0], [0, 0]]
+    q, sg, vt = np.linalg.svd(In - sv @ rv)
+    if sg[-1] <= 1e-12 * max(sg[0], 1.0):
+        raise SynthesisError("LMI stage 2: I - S R is singular (coupling constraint active); "
+                             "increase LmiOptions.backoff")
+    nn = q * np.sqrt(sg)[None, :]
+    mm = vt.T * np.sqrt(sg)[None, :]
+    left = np.block([[nn, sv @ b2], [np.zeros((ncon, n)), np.eye(ncon)]])
+    right = np.block([[mm.T, np.zeros((n, nmeas))], [c2 @ rv, np.eye(nmeas)]])
+    mid = np.block([[hv[0] - sv @ a @ rv, hv[1]], [hv[2], hv[3]]])
+    tv = np.linalg.solve(right.T, np.linalg.solve(left, mid).T).T
+    if not np.all(np.isfinite(tv)):
+        raise SynthesisError("LMI stage 2: non-finite controller")
+    nk = n
+    kk = (tv[:nk, :nk].copy(), tv[:nk, nk:].copy(), tv[nk:, :nk].copy(), tv[nk:, nk:].copy())
+    return kk, av, float(kappa.value), statuses
 
 
 def remove_d22(kk, d22):

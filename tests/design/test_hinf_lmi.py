@@ -1,0 +1,133 @@
+"""LMI H∞ synthesis: agreement with the Riccati route, singular problems, errors, discrete time."""
+
+import importlib.util
+import warnings
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from _ref_design import hinf_norm_ref, lft_ref
+from piezokit.design import hinf_synthesis, makeweight, mixed_sensitivity
+from piezokit.design.hinf_lmi import LmiOptions
+from piezokit.errors import ParameterError, SynthesisError
+
+_spec = importlib.util.spec_from_file_location("_hinf_random_cases",
+                                               Path(__file__).with_name("test_hinf_random.py"))
+_gen = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_gen)
+cases, random_plant = _gen.cases, _gen.random_plant  # the existing generator of test_hinf_random
+
+
+def _ref_gamma(P, K, nmeas, ncon):
+    """Closed-loop norm recomputed independently (python-control LFT, Hamiltonian bisection)."""
+    cl = lft_ref(P, K, nmeas, ncon)
+    return hinf_norm_ref(*(np.asarray(m, dtype=float) for m in (cl.A, cl.B, cl.C, cl.D)))
+
+
+def _random_problem(i, gain, bw, mimo, seed):
+    rng = np.random.default_rng(seed)
+    n = 2 if mimo else 1
+    G = random_plant(rng, gain, bw, n, n)
+    w1 = makeweight(100.0, bw / 20, 0.5)
+    w2 = (0.05 / gain) * control.tf([1 / (10 * bw), 1], [1 / (1000 * bw), 1])
+    return mixed_sensitivity(G, w1=w1, w2=w2)
+
+
+@pytest.mark.parametrize("i,gain,bw,mimo,seed", cases())
+def test_lmi_gamma_matches_riccati(i, gain, bw, mimo, seed):
+    prob = _random_problem(i, gain, bw, mimo, seed)
+    ric = hinf_synthesis(prob.P, prob.nmeas, prob.ncon)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no accuracy warning expected on a well-posed problem
+        lmi = hinf_synthesis(prob.P, prob.nmeas, prob.ncon, method="lmi")
+    assert lmi.method == "lmi" and lmi.stable and lmi.converged
+    assert lmi.gamma == pytest.approx(ric.gamma, rel=1e-2)
+    # the reported γ is the closed-loop norm of the returned controller
+    assert lmi.gamma == pytest.approx(_ref_gamma(prob.P, lmi.K, prob.nmeas, prob.ncon), rel=1e-3)
+    assert lmi.gamma <= lmi.level * (1 + 1e-6)
+    assert lmi.lmi.gamma_lmi <= lmi.level
+
+
+def singular_problem(k):
+    """Random 3-4 state plant with D12 = 0 (k even) or D21 = 0 (k odd); one control, one
+    measurement, two exogenous inputs, two performance outputs."""
+    rng = np.random.default_rng(1000 + k)
+    n = 3 + k % 2
+    a = rng.normal(size=(n, n))
+    a -= (np.max(np.linalg.eigvals(a).real) + rng.uniform(-0.5, 1.0)) * np.eye(n)  # some unstable
+    b1 = rng.normal(size=(n, 2))
+    b2 = rng.normal(size=(n, 1))
+    c1 = rng.normal(size=(2, n))
+    c2 = rng.normal(size=(1, n))
+    d11 = 0.1 * rng.normal(size=(2, 2))
+    d12 = np.zeros((2, 1)) if k % 2 == 0 else rng.normal(size=(2, 1))
+    d21 = np.zeros((1, 2)) if k % 2 == 1 else rng.normal(size=(1, 2))
+    d22 = np.zeros((1, 1)) if k % 3 else 0.3 * rng.normal(size=(1, 1))
+    P = control.ss(a, np.hstack([b1, b2]), np.vstack([c1, c2]),
+                   np.block([[d11, d12], [d21, d22]]))
+    return P
+
+
+@pytest.mark.parametrize("k", range(20))
+def test_singular_problem_verified_controller(k):
+    P = singular_problem(k)
+    with pytest.raises(SynthesisError, match="A2"):
+        hinf_synthesis(P, 1, 1)
+    d = hinf_synthesis(P, 1, 1, method="auto")
+    assert d.method == "lmi" and "A2" in d.note
+    assert d.stable and np.isfinite(d.gamma)
+    assert d.gamma == pytest.approx(_ref_gamma(P, d.K, 1, 1), rel=1e-3)
+    # with D12 = 0 or D21 = 0 the closed-loop feedthrough is D11: a lower bound on γ
+    assert d.gamma >= np.linalg.norm(np.asarray(P.D)[:2, :2], 2) * (1 - 1e-9)
+
+
+def test_lmi_matches_regularized_limit_on_d12_zero():
+    """D12 = 0: the Riccati γ with a vanishing control penalty approaches the LMI γ from above
+    (within the LMI's bound), the LMI γ is not worse than the ρ = 1e-2 design."""
+    P = singular_problem(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reg = hinf_synthesis(P, 1, 1, regularize=(1e-2, 0.0))
+    lmi = hinf_synthesis(P, 1, 1, method="lmi")
+    assert lmi.gamma <= reg.gamma * 1.01
+
+
+def test_discrete_lmi_matches_riccati():
+    prob = _random_problem(*cases()[3])
+    Pd = control.c2d(prob.P, 2 * np.pi / (50 * np.max(np.abs(prob.P.poles()))), "tustin")
+    ric = hinf_synthesis(Pd, prob.nmeas, prob.ncon)
+    lmi = hinf_synthesis(Pd, prob.nmeas, prob.ncon, method="lmi")
+    assert lmi.dt == Pd.dt and lmi.stable
+    assert lmi.gamma == pytest.approx(ric.gamma, rel=1e-2)
+
+
+def test_bad_method_and_options():
+    P = singular_problem(0)
+    with pytest.raises(ParameterError, match="method"):
+        hinf_synthesis(P, 1, 1, method="simplex")
+    with pytest.raises(ParameterError, match="regularize"):
+        hinf_synthesis(P, 1, 1, method="lmi", regularize=True)
+    with pytest.raises(ParameterError, match="lmi_options"):
+        hinf_synthesis(P, 1, 1, method="lmi", lmi_options={"bound": 1.0})
+    with pytest.raises(ParameterError, match="bound"):
+        LmiOptions(bound=-1.0)
+
+
+def test_infeasible_lmi_names_the_stage():
+    # R, S <= 1e-3 I contradicts [[R, I], [I, S]] >= 0: stage 1 is infeasible
+    P = singular_problem(0)
+    with pytest.raises(SynthesisError, match="LMI stage 1"):
+        hinf_synthesis(P, 1, 1, method="lmi", lmi_options=LmiOptions(bound=1e-3))
+
+
+def test_unstabilizable_plant_is_a1_for_lmi_and_auto():
+    a = np.diag([1.0, -1.0])
+    b = np.array([[0.0, 0.0], [1.0, 1.0]])  # the unstable mode is reached by neither input
+    c = np.array([[1.0, 1.0], [1.0, 0.0]])
+    d = np.zeros((2, 2))
+    P = control.ss(a, b, c, d)
+    for method in ("lmi", "auto"):
+        with pytest.raises(SynthesisError, match="A1"):
+            hinf_synthesis(P, 1, 1, method=method)
