@@ -545,7 +545,7 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
              + (BisectionStep(level, "feasible", float(gamma),
                               "stages 2-3 " + "/".join(info["statuses"][1:]),
                               time.monotonic() - t0),))
-    report = L.LmiReport(gamma_lmi=float(info["gamma1"]), level=level, bound=opts.bound,
+    report = L.LmiReport(gamma_lmi=float(info["gamma1"]), level=level, bound=float(info["bound"]),
                          coupling_margin=float(info["eps"]), controller_norm=float(info["kappa"]),
                          frequency_scale=float(w0), statuses=info["statuses"],
                          solve_seconds=float(wall), cpu_seconds=float(cpu))

@@ -92,7 +92,8 @@ class LmiReport:
     level : float
         γ_fix of stages 2-3: the level the controller was built for.
     bound : float
-        The bound b on R and S.
+        The bound b on R and S actually used (``LmiOptions.bound``, divided by 100 per
+        numerical failure of stage 1, at most twice).
     coupling_margin : float
         ε reached in stage 2 (S − R⁻¹ ≥ εI).
     controller_norm : float
@@ -197,7 +198,8 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
     -------
     (ak, bk, ck, dk), dict
         Controller matrices and the stage figures (``gamma1``, ``level``, ``eps`` (coupling
-        margin α), ``kappa``, ``statuses``, ``attempts`` (rejected levels with reasons)).
+        margin α), ``kappa``, ``bound`` (the one used), ``statuses``, ``attempts`` (rejected
+        levels with reasons)).
 
     Raises
     ------
@@ -223,10 +225,19 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
     g = cp.Variable()
     lr, ls = _projected_lmis(cp, R, S, g, a, b1, b2, c1, c2, d11, d12, d21, dt)
     eps0 = 1e-9
-    cons = [lr << -eps0 * np.eye(lr.shape[0]), ls << -eps0 * np.eye(ls.shape[0]),
-            cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In, g >= 0]
-    prob = cp.Problem(cp.Minimize(g), cons)
-    statuses.append(_solve(prob, opts, "stage 1 (minimize gamma)"))
+    # a numerical failure or iteration limit (not infeasibility) is retried with the bound
+    # divided by 100, twice
+    for retry in range(3):
+        cons = [lr << -eps0 * np.eye(lr.shape[0]), ls << -eps0 * np.eye(ls.shape[0]),
+                cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In, g >= 0]
+        prob = cp.Problem(cp.Minimize(g), cons)
+        try:
+            statuses.append(_solve(prob, opts, f"stage 1 (minimize gamma, bound {bnd:.3g})"))
+            break
+        except SynthesisError as exc:
+            if not ("Clarabel failed" in str(exc) or "user_limit" in str(exc)) or retry == 2:
+                raise
+            bnd /= 100.0
     gamma1 = float(g.value)
     if not math.isfinite(gamma1):
         raise SynthesisError("LMI stage 1 (minimize gamma): no finite gamma")
@@ -244,6 +255,7 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
                 verdict = str(exc)
             if verdict == "":
                 return kk, {"gamma1": gamma1, "level": level, "eps": av, "kappa": kappa,
+                            "bound": bnd,
                             "statuses": tuple(statuses + st), "attempts": tuple(attempts)}
             attempts.append((level, verdict))
         if backoff >= 0.5:
