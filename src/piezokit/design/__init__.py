@@ -10,6 +10,7 @@ from piezokit.design._ss import hinf_norm
 from piezokit.design.discretize import check_discrete_loop, discretize, discretize_design
 from piezokit.design.hinf import (BisectionStep, HinfDesign, Regularization, RegularizationWarning,
                                   TimeLimitWarning, check_assumptions, hinf_synthesis)
+from piezokit.design.hinf_lmi import LmiOptions, LmiReport
 from piezokit.design.pid import PID, LoopResult, simulate_loop
 from piezokit.design.plants import (HinfProblem, cantilever_problem, interconnect_plant,
                                     mixed_sensitivity, stick_slip_problem, stm_mimo_problem,
@@ -23,7 +24,7 @@ from piezokit.design.shaping import (Shaper, binomial_shaper, residual_vibration
 from piezokit.design.weights import error_weight, makeweight, output_weight
 
 __all__ = [
-    "BisectionStep", "HinfDesign", "HinfProblem", "LoopResult", "Margins", "PID", "ReducedDesign",
+    "BisectionStep", "HinfDesign", "HinfProblem", "LmiOptions", "LmiReport", "LoopResult", "Margins", "PID", "ReducedDesign",
     "ReductionResult", "Regularization", "RegularizationWarning", "RobustStability", "Shaper",
     "StepMetrics", "TimeLimitWarning", "balanced_reduction", "binomial_shaper", "cantilever_problem",
     "check_assumptions", "check_discrete_loop", "discretize", "discretize_design", "error_weight",

@@ -17,6 +17,9 @@ instead
    norm ≤ γ;
 5. stops at a wall-clock ``time_limit`` and returns the best verified controller found.
 
+``method="lmi"`` (:mod:`piezokit.design.hinf_lmi`) replaces steps 2 and 4 by convex
+programs that need no rank condition on D12 / D21; its controller is verified the same way.
+
 The reported :attr:`HinfDesign.gamma` is always the recomputed ‖F_l(P, K)‖∞ of the returned
 controller, never a level of the search.
 """
@@ -461,6 +464,9 @@ def hinf_synthesis(P, nmeas: int, ncon: int, *, gamma_range: tuple[float, float]
     SynthesisError
         An assumption fails (message names it: A1…A4), γ_max of ``gamma_range`` is infeasible,
         no admissible γ was found below 1e12·‖P‖, or the time limit passed with no controller.
+        With ``method="lmi"``: A1 fails, a convex program is infeasible or the solver fails
+        (the message names the stage), or no level up to 1.5× the LMI optimum gave a verified
+        stabilizing controller.
     """
     if method not in ("riccati", "lmi", "auto"):
         raise ParameterError(f"method: expected 'riccati', 'lmi' or 'auto', got {method!r}")

@@ -509,9 +509,11 @@ def balanced_coordinates(a, b, c):
     if sv[-1] <= 1e-30 * sv[0]:
         return a, b, c
     t = lc @ vt.T / np.sqrt(sv)[None, :]
-    ti = (u / np.sqrt(sv)[None, :]).T @ lo.T
-    if not np.all(np.isfinite(t)) or np.linalg.norm(ti @ t - np.eye(n)) > 1e-6:
+    # any invertible T is an exact change of coordinates: invert it rather than use the
+    # balancing formula for T⁻¹, which loses accuracy when the Gramians are ill-conditioned
+    if not np.all(np.isfinite(t)) or np.linalg.cond(t) > 1e12:
         return a, b, c
+    ti = np.linalg.inv(t)
     return ti @ a @ t, ti @ b, c @ t
 
 
