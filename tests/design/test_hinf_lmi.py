@@ -35,17 +35,7 @@ def _random_problem(i, gain, bw, mimo, seed):
     return mixed_sensitivity(G, w1=w1, w2=w2)
 
 
-def well_scaled_cases():
-    """50 problems of the test_hinf_random generator in its well-scaled range (plant gain
-    0.3-3, bandwidth 3-300 rad/s; every 7th a 2×2 MIMO plant). The generator's full range
-    (gain 1e-9…1e2, bandwidth 1…1e5 rad/s) is documented in docs/design.md: the interior-point
-    solver loses accuracy on its extreme cases, where the LMI route raises instead."""
-    rng = np.random.default_rng(20261218)
-    return [(i, 10 ** rng.uniform(-0.5, 0.5), 10 ** rng.uniform(0.5, 2.5), i % 7 == 0,
-             int(rng.integers(1 << 30))) for i in range(50)]
-
-
-@pytest.mark.parametrize("i,gain,bw,mimo,seed", well_scaled_cases())
+@pytest.mark.parametrize("i,gain,bw,mimo,seed", cases())  # the 56 problems of test_hinf_random
 def test_lmi_gamma_matches_riccati(i, gain, bw, mimo, seed):
     prob = _random_problem(i, gain, bw, mimo, seed)
     ric = hinf_synthesis(prob.P, prob.nmeas, prob.ncon)
