@@ -250,3 +250,21 @@ def test_printed_word_is_the_reference_verdict(tmp_path, fs):
     line = [ln for ln in res.stdout.splitlines() if ln.startswith("sampled closed loop")][0]
     assert (": stable (" in line) is ref_stable and ("UNSTABLE" in line) is (not ref_stable)
     assert d["discrete"]["loop_stable"] is ref_stable
+
+
+def test_design_file_method_lmi_matches_riccati(tmp_path):
+    """``[synthesis] method`` reaches hinf_synthesis: both γ are verified closed-loop norms, the
+    LMI one cannot beat the (near-optimal) Riccati one and is close to it — on this lightly damped
+    example 4.6 % above it (the LMI's controller is taken slightly above its optimum and with
+    bounded variables, see docs/design.md); an unknown method is a one-line error."""
+    out = {}
+    for m in ("riccati", "lmi"):
+        res = _run(tmp_path, MIXED + f'[synthesis]\nmethod = "{m}"\n', "--out", str(tmp_path / f"{m}.json"))
+        assert res.exit_code == 0, res.output
+        out[m] = json.loads((tmp_path / f"{m}.json").read_text())
+        assert out[m]["synthesis"]["method"] == m
+    g_r, g_l = out["riccati"]["gamma_written"], out["lmi"]["gamma_written"]
+    assert 0.99 * g_r <= g_l <= 1.10 * g_r, (g_r, g_l)
+    res = _run(tmp_path, MIXED + '[synthesis]\nmethod = "newton"\n')
+    assert res.exit_code == 2 and res.stderr.startswith("error:") and "method" in res.stderr
+    assert res.stderr.count("\n") == 1, res.stderr

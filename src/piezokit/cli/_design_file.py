@@ -17,7 +17,7 @@ from piezokit.errors import ParameterError
 
 TABLES = {
     "problem": None,  # keys depend on the kind, see PROBLEM_KEYS
-    "synthesis": {"regularize", "tol", "time_limit"},
+    "synthesis": {"regularize", "tol", "time_limit", "method"},
     "reduce": {"order"},
     "discretize": {"sample_rate", "method", "prewarp"},
 }

@@ -17,6 +17,7 @@ Design file (TOML)::
     regularize = 1e-3          # or true; omitted: rank-deficient D12/D21 is an error
     tol = 1e-3
     time_limit = 20
+    method = "riccati"         # riccati | lmi (no rank condition on D12/D21) | auto
 
     [reduce]                   # optional
     order = 2
@@ -331,7 +332,8 @@ def run_design(cfg: dict) -> DesignRun:
     with _section("[synthesis]"):
         design = hinf_synthesis(problem.P, problem.nmeas, problem.ncon,
                                 regularize=syn.get("regularize"), tol=syn.get("tol", 1e-3),
-                                time_limit=syn.get("time_limit", 20.0))
+                                time_limit=syn.get("time_limit", 20.0),
+                                method=syn.get("method", "riccati"))
     out: dict = {"problem": problem.description, "dt": design.dt, "summary": [], "warnings": []}
     K = _reduce(cfg, design, out)
     out["synthesis"] = design.summary()
