@@ -17,6 +17,8 @@ from piezokit.errors import DiagramError
 from piezokit.hysteresis import hysteresis_ratio
 from piezokit.io.gwy import load_gwy
 
+from _schema import check_case_document
+
 SRC = Path(P.__file__).parent
 
 
@@ -125,9 +127,12 @@ def test_json_has_every_reported_quantity(run):
     assert json.loads((out / "results.json").read_text(encoding="utf-8"))["quantities"] == result["quantities"]
     names = [x["name"] for x in result["quantities"]]
     assert len(names) == len(set(names))
+    check_case_document(result)
     for x in result["quantities"]:
-        assert set(x) == {"name", "ours", "paper", "unit", "note"}
         assert x["ours"] is not None
+    kinds = {x["name"]: x["kind"] for x in result["quantities"]}
+    assert kinds["5 Hz 150 V p-p record: sensor p-p (Table 1's model: 2.52)"] == "calibrated"
+    assert kinds["raster of 400 lines at 10 Hz"] == "design-fixed"
     expected = (["c1", "c5", "g1", "g3", "g1·b1", "g1·b10", "g1·k1", "g1·k10", "spiral scan duration",
                  "raster of 400 lines at 10 Hz", "model verification RMS error (Fig. 5)"]
                 + [f"tracking {lbl} {P.LABELS[s]}: 95th pct |e|" for lbl, _ in P.TRACKING for s in P.STRATEGIES]

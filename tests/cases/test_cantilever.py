@@ -19,6 +19,8 @@ from piezokit.cases.cantilever import reproduce as R
 from piezokit.cases.cantilever.plant import Bench, make_bench
 from piezokit.errors import DiagramError
 
+from _schema import check_case_document
+
 PKG = Path(__file__).resolve().parents[2] / "src" / "piezokit" / "cases" / "cantilever"
 
 
@@ -225,7 +227,7 @@ def test_feedback_is_what_rejects_the_forces(run):
 def test_report_and_json(run, tmp_path, monkeypatch):
     monkeypatch.setattr(R, "run", lambda **kw: (run[0], list(run[1].values())))
     out = R.reproduce(tmp_path, as_json=True)
-    assert out["quantities"] and all(set(e) >= {"name", "ours", "paper", "unit"} for e in out["quantities"])
+    check_case_document(out)
     json.dumps(out)
     assert (tmp_path / "report.html").exists()
     assert len(list(tmp_path.glob("fig*.png"))) >= 11

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from piezokit import sim
+from piezokit.cases.results import KINDS, ROW_KEYS
 from piezokit.cases.stick_slip import reproduce
 from piezokit.cases.stick_slip.plant import Bench, make_bench
 from piezokit.errors import DiagramError
@@ -108,5 +109,7 @@ def test_json_has_every_quantity(tmp_path, case):
     assert names <= set(q)
     for v in q.values():
         d = v.to_dict()
-        assert set(d) == {"name", "ours", "paper", "unit", "note"}
+        assert tuple(d) == ROW_KEYS and d["kind"] in KINDS
         json.dumps(d)
+    assert q["Fig 3b resonance 1 (ARMAX poles)"].kind == "calibrated"
+    assert q["Fig 20 f/u step 1 mm: response time (5 %)"].kind == "predicted"

@@ -10,6 +10,8 @@ from piezokit import scenarios
 from piezokit.cases.stm import reproduce as RP
 from piezokit.cases.stm import scenario as S
 
+from _schema import check_case_document
+
 
 def _run(name, duration, **scan):
     _, sc = scenarios.load(name)
@@ -56,14 +58,17 @@ def test_topographic_image_correlates_with_the_surface(tmp_path):
 @pytest.mark.slow
 def test_reproduce_shortened_writes_report_and_json(tmp_path):
     res = RP.reproduce(tmp_path, as_json=True, scan_duration=0.05)
-    assert len(res["runs"]) == 9
-    for r in res["runs"]:
-        for k in ("trajectory", "case", "mae_x_nm", "mae_y_nm", "sd_z_pA", "paper_mae_x_nm",
-                  "paper_mae_y_nm", "paper_sd_z_pA"):
-            assert k in r
-    assert {r["trajectory"] for r in res["improvement"]} == {"raster", "spiral", "lissajous"}
-    assert res["step"]["linear"]["overshoot_pct"] < 5.0
-    json.loads((tmp_path / "results.json").read_text())
+    check_case_document(res)
+    rows = {q["name"]: q for q in res["quantities"]}
+    for traj in ("raster", "spiral", "lissajous"):
+        for case in ("I", "II", "III"):
+            for label in ("MAE x (eq 27)", "MAE y (eq 27)", "current SD (eq 28)"):
+                q = rows[f"{traj}, case {case}: {label} (Table {2 + ('raster', 'spiral', 'lissajous').index(traj)})"]
+                assert q["paper"] == RP.PAPER[(traj, case)][("MAE x (eq 27)", "MAE y (eq 27)",
+                                                              "current SD (eq 28)").index(label)]
+        assert f"{traj}: current SD improvement, case III over II (§VI)" in rows
+    assert rows["current step 0.25 → 0.5 nA, linear design loop (eq 13): overshoot (Fig 16)"]["ours"] < 5.0
+    assert json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))["quantities"] == res["quantities"]
     html = (tmp_path / "report.html").read_text()
     for f in ("fig_raster_caseIII.png", "step.png", "topography_spiral.png"):
         assert (tmp_path / f).exists() and f in html

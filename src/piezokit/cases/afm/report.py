@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from piezokit.cases.afm import procedure as P
-from piezokit.cases.results import pyplot, quantity_table, save_figure
+from piezokit.cases.results import pyplot, quantity_tables, save_figure
 from piezokit.io.gwy import save_gwy
 from piezokit.report.html import Figure, Report, write_html
 from piezokit.scan import render_image_png
@@ -107,7 +107,7 @@ def write_report(ident, tracking, imaging, quantities, out: Path, intro: str, se
         render_image_png(imaging.images[s], out / f"image_{s}.png", title=f"spiral, {P.LABELS[s]}")
     render_image_png(imaging.truth, out / "image_truth.png", title="grating (truth on the same grid)")
     save_gwy(out / "images.gwy", {P.LABELS[s]: imaging.images[s] for s in P.STRATEGIES} | {"truth": imaging.truth})
-    tables = (quantity_table(quantities, "Ours beside the paper"),)
+    tables = quantity_tables(quantities)
     rep = Report(title="Seed 004 — direct-inverse RDPI tracking control of an AFM tube scanner", intro=intro,
                  tables=tables, figures=tuple(figs), sections=tuple(sections))
     return write_html(rep, out / "report.html")

@@ -58,9 +58,10 @@ _PAPER_ERR_BOUND = 2.0   # "tracking error mostly less than 2 µm" (Figs. 6-7)
 def _quantities(ident, tracking, imaging) -> list:
     q = []
     rec, fit = ident.records, ident.fit
-    add = lambda *a: q.append(Quantity(*a))  # noqa: E731
+    add = lambda *a, kind="predicted": q.append(Quantity(*a, kind=kind))  # noqa: E731
     add("5 Hz 150 V p-p record: sensor p-p (Table 1's model: 2.52)", rec["ptp_5hz"], 2.52, "µm",
-        "paper value = Table 1's model inverted for ±75 V with r_i on max|y|")
+        "paper value = Table 1's model inverted for ±75 V with r_i on max|y|; the plant's hysteresis was "
+        "fitted to Table 1's loops", kind="calibrated")
     add("5 Hz 150 V p-p record: hysteresis h/H", 100 * rec["h_ratio_5hz"], None, "%",
         "Table 1's model gives 19 %")
     add("eq 9 record: sensor p-p", rec["ptp_eq9"], None, "µm", "")
@@ -99,8 +100,9 @@ def _quantities(ident, tracking, imaging) -> list:
         ol, ff = tracking[(label, "open_loop")], tracking[(label, "piinv")]
         add(f"tracking {label}: open-loop / PIINV RMS ratio", ol.rms / ff.rms, None, "x", "")
     add("spiral scan duration", imaging.spiral.duration, 23.0, "s",
-        "paper: whole imaging run 23 s; its spiral parameters give 2.0 s")
-    add("raster of 400 lines at 10 Hz", 400 / 10.0, 40.0, "s", "paper: 'more than 40 s'")
+        "paper: whole imaging run 23 s; its spiral parameters give 2.0 s whatever the plant", kind="design-fixed")
+    add("raster of 400 lines at 10 Hz", 400 / 10.0, 40.0, "s", "paper: 'more than 40 s'; arithmetic of the "
+        "printed scan settings, the same for any plant", kind="design-fixed")
     for st in P.STRATEGIES:
         c = imaging.comparisons[st]
         add(f"image {P.LABELS[st]}: correlation with grating", c.correlation, None, "", "Fig. 9 (qualitative)")

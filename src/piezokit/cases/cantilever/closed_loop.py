@@ -20,9 +20,15 @@ from piezokit.cases.cantilever import characterize as C
 from piezokit.cases.cantilever.procedure import F_MAX_Y, F_MAX_Z, Y_RANGE, Z_RANGE, Feedforward
 from piezokit.cases.results import StepResult
 
+#: s: how long each reference of the series is held. The static error is read over the last
+#: 0.1 s of each hold: 1.5 s is five time constants of the slowest closed-loop mode (≈ 3 rad/s,
+#: at the controllers' zero near −3 rad/s; the paper's K_Y has it at −2.84), so what is read is
+#: the static error and not that mode's tail, which is reported apart (0.25–0.3 s after the step).
+HOLD = 1.5
 #: Step schedule (time s, axis, new reference µm) of the series of Fig. 25.
-SCHEDULE = ((0.05, "y", +Y_RANGE), (0.35, "z", +Z_RANGE), (0.65, "y", -Y_RANGE), (0.95, "z", -Z_RANGE))
-SERIES_END = 1.25
+SCHEDULE = ((0.05, "y", +Y_RANGE), (0.05 + HOLD, "z", +Z_RANGE), (0.05 + 2 * HOLD, "y", -Y_RANGE),
+            (0.05 + 3 * HOLD, "z", -Z_RANGE))
+SERIES_END = 0.05 + 4 * HOLD
 
 
 def _fir(taps: np.ndarray, fs: float) -> control.StateSpace:
@@ -86,13 +92,16 @@ def step_series(bench, ff: Feedforward, kd_y, kd_z) -> tuple[sim.SimulationResul
         other = res["Z"] if axis == "y" else res["Y"]
         step = v - prev[axis]
         rd = C.read_step(t, sig, t0, step, t1=t1 - 1e-4)
-        win = (t >= t1 - 0.05) & (t < t1)
+        win = (t >= t1 - 0.1) & (t < t1)
         static = abs(np.mean(sig[win]) - v) / abs(step)
+        early = (t >= t0 + 0.25) & (t < t0 + 0.3)
+        tail = abs(np.mean(sig[early]) - v) / abs(step)
         w = (t >= t0) & (t < t1)
         base = np.mean(other[(t >= t0 - 0.02) & (t < t0)])
         cpl = float(np.max(np.abs(other[w] - base)))
         readings.append({"t0": t0, "axis": axis, "from": prev[axis], "to": v, "overshoot": rd.overshoot,
-                         "settling": rd.settling_time, "static_error": static, "coupling_peak": cpl})
+                         "settling": rd.settling_time, "static_error": static, "error_at_0.3s": tail,
+                         "coupling_peak": cpl})
         prev[axis] = v
     return res, readings
 
@@ -157,7 +166,10 @@ def run_closed_loop(bench, s3: StepResult, s5: StepResult, *, harmonic_points: i
         out.add(f"{A}_R steps: max 2 % settling time (Fig. 26)", 1e3 * max(r["settling"] for r in rs),
                 paper_ts, "ms")
         out.add(f"{A}_R steps: max static error (Fig. 26)", 100 * max(r["static_error"] for r in rs), 0.0,
-                "%", "paper: 'tends towards zero'; specification 10 %")
+                "%", f"last 0.1 s of a {HOLD:g} s hold; paper: 'tends towards zero'; specification 10 %")
+        out.add(f"{A}_R steps: max error 0.25–0.3 s after the step", 100 * max(r["error_at_0.3s"] for r in rs),
+                None, "%", "the tail of the slow closed-loop mode (the static error before this reading "
+                "held each step 0.3 s)")
     for axis in ("y", "z"):
         A, B = ("Y", "Z") if axis == "y" else ("Z", "Y")
         rs = [r for r in readings if r["axis"] == axis]

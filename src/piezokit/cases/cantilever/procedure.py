@@ -108,9 +108,9 @@ def characterize_hysteresis(bench) -> StepResult:
                 paper = 17.0 if axis == "y" else 16.67
                 A = axis.upper()
                 out.add(f"V_{A}→{A} hysteresis h/H, 40 V, 0.05 Hz (Fig. 5-{'a' if axis == 'y' else 'd'})",
-                        100 * ratio, paper, "%")
+                        100 * ratio, paper, "%", kind="calibrated")
                 out.add(f"V_{A}→{A} output peak-to-peak H, 40 V (Fig. 5)", np.ptp(direct[sl]),
-                        42.0 if axis == "y" else 120.0, "µm")
+                        42.0 if axis == "y" else 120.0, "µm", kind="calibrated")
                 B = "Z" if axis == "y" else "Y"
                 out.add(f"V_{A}→{B} coupling peak-to-peak, 40 V (Fig. 5-{'b' if axis == 'y' else 'c'})",
                         np.ptp(cross[sl]), None, "µm",
@@ -198,19 +198,23 @@ def compensate_vibration(bench, s2: StepResult, *, sweep_points: int = 28) -> St
     out.data["steps"] = {"y": (ty, ry, my), "z": (tz, rz, mz)}
     sy = C.read_step(ty, my.y, t0, Y_RANGE)
     sz = C.read_step(tz, mz.z, t0, Z_RANGE)
-    out.add("Y_RH step 20 µm: overshoot (Fig. 9-a)", sy.overshoot, 77.0, "%")
-    out.add("Y_RH step: ringing frequency (Fig. 9-a)", sy.oscillation, 5400.0, "rad/s")
-    out.add("Z_RH step 60 µm: overshoot (Fig. 9-d)", sz.overshoot, 4.8, "%")
-    out.add("Y_RH step: 2 % settling time (§V-D: 40 ms)", 1e3 * sy.settling_time, 40.0, "ms")
+    out.add("Y_RH step 20 µm: overshoot (Fig. 9-a)", sy.overshoot, 77.0, "%", kind="calibrated")
+    out.add("Y_RH step: ringing frequency (Fig. 9-a)", sy.oscillation, 5400.0, "rad/s",
+            "plant mode set at 5900 rad/s, between Fig. 9's 5400 and eq 4's 6101", kind="calibrated")
+    out.add("Z_RH step 60 µm: overshoot (Fig. 9-d)", sz.overshoot, 4.8, "%", kind="calibrated")
+    out.add("Y_RH step: 2 % settling time (§V-D: 40 ms)", 1e3 * sy.settling_time, 40.0, "ms",
+            "follows from the calibrated mode (ξ = 0.02)", kind="calibrated")
     out.add("Z_RH step: 2 % settling time (§V-D: > 100 ms)", 1e3 * sz.settling_time, None, "ms",
             "paper: 'more than 100 ms'")
     # identification of eq 4 on the first 60 ms after the step
     win = (ty >= t0) & (ty <= t0 + 0.06)
     fit = fit_step_second_order(ty[win], my.y[win], step=Y_RANGE, t0=t0)
     out.data["fit2"] = fit
-    out.add("Y_RH→Y identified static gain K (eq 4, Fig. 12)", fit.gain, 0.93, "")
-    out.add("Y_RH→Y identified ω_n (eq 4)", fit.omega_n, 6101.0, "rad/s")
-    out.add("Y_RH→Y identified ξ (eq 4)", fit.zeta, 0.02, "")
+    out.add("Y_RH→Y identified static gain K (eq 4, Fig. 12)", fit.gain, 0.93, "",
+            "not set: follows from the asymmetric hysteresis and the PI⁻¹ fit")
+    out.add("Y_RH→Y identified ω_n (eq 4)", fit.omega_n, 6101.0, "rad/s",
+            "the plant's mode (5900 rad/s) measured back by the eq 4 fit", kind="calibrated")
+    out.add("Y_RH→Y identified ξ (eq 4)", fit.zeta, 0.02, "", "the plant's ξ = 0.02 measured back", kind="calibrated")
     out.add("Y_RH→Y second-order fit (Fig. 12)", fit.fit_percent, None, "%")
     # shapers m = 1 (none) ... 6
     over = {}
@@ -227,7 +231,8 @@ def compensate_vibration(bench, s2: StepResult, *, sweep_points: int = 28) -> St
     out.data["ff"] = ff.with_shaper(taps)
     out.data["shaped_steps"] = records
     out.data["shaped_overshoot"] = {k: v.overshoot for k, v in over.items()}
-    out.add("Y step without shaper: overshoot (Fig. 13)", over[1].overshoot, 72.22, "%")
+    out.add("Y step without shaper: overshoot (Fig. 13)", over[1].overshoot, 72.22, "%",
+            "the Fig. 9-a overshoot again (the plant matches 77 %)", kind="calibrated")
     out.add("Y step with the 4-impulse shaper: overshoot (Fig. 13)", over[4].overshoot, None, "%",
             "paper: 'highly reduced' (no number)")
     for k in (2, 3, 5, 6):
@@ -289,9 +294,11 @@ def decoupled_model(bench, s2: StepResult, s3: StepResult, *, creep_duration: fl
     sy = C.read_step(ty, my.y, t0, Y_RANGE)
     out.add("Y_RV step 20 µm: overshoot with the shaper (Fig. 16-a)", sy.overshoot, None, "%",
             "paper: vibration minimized")
-    out.add("Y_RV step → Z final value (Fig. 16-b)", C.read_step(ty, my.z, t0, Y_RANGE).final, -0.4, "µm")
+    out.add("Y_RV step → Z final value (Fig. 16-b)", C.read_step(ty, my.z, t0, Y_RANGE).final, -0.4, "µm",
+            "plant Y→Z gain set at −0.02 µm/µm", kind="calibrated")
     cz = C.read_step(tz, mz.y, t0, Z_RANGE)
-    out.add("Z_RV step 60 µm → Y final value (Fig. 16-c)", cz.final, 4.0, "µm")
+    out.add("Z_RV step 60 µm → Y final value (Fig. 16-c)", cz.final, 4.0, "µm",
+            "plant Z→Y coupling set for it (asymmetric)", kind="calibrated")
     out.add("Z_RV step → Y ringing frequency (Fig. 16-c 'very oscillating')", cz.oscillation, None, "rad/s")
     # --- static planes (Fig. 17)
     planes = {"y": [], "z": []}
@@ -310,8 +317,9 @@ def decoupled_model(bench, s2: StepResult, s3: StepResult, *, creep_duration: fl
     a_zy = C.linear_slope(planes["z"][0][1], planes["z"][0][2])
     a_yz = C.linear_slope(planes["y"][0][1], planes["y"][0][3])
     out.data["a_zy"] = a_zy
-    out.add("∂Y/∂Z_RV = a_ZY, coupling gain (eq 7, Fig. 17-c)", a_zy, 0.2, "")
-    out.add("∂Z/∂Y_RV (eq 6, Fig. 17-b)", a_yz, 0.0, "")
+    out.add("∂Y/∂Z_RV = a_ZY, coupling gain (eq 7, Fig. 17-c)", a_zy, 0.2, "",
+            "plant Z→Y coupling set for it", kind="calibrated")
+    out.add("∂Z/∂Y_RV (eq 6, Fig. 17-b)", a_yz, 0.0, "", "plant Y→Z gain set at −0.02 µm/µm", kind="calibrated")
     out.add("Y_RV→Y residual hysteresis at Z_RV = 0 (Fig. 17-a)",
             100 * C.loop_ratio(planes["y"][0][1], planes["y"][0][2]), None, "%")
     out.add("α_Y nominal gain (eq 15, quadrilateral Fig. 19)", qy.alpha, 1.01, "")
@@ -334,11 +342,11 @@ def decoupled_model(bench, s2: StepResult, s3: StepResult, *, creep_duration: fl
     creep_yz = C.creep_drift(t, mcy.z, t0)
     creep_zy = C.creep_drift(t, mcz.y, t0)
     out.add(f"Y creep, Y_RV = 20 µm, {creep_duration:g} s (Fig. 18-a)", creep_y, 4.0, "µm",
-            "§IV-E quotes 6 µm for the same curve")
+            "§IV-E quotes 6 µm for the same curve", kind="calibrated")
     out.add(f"Z creep, Z_RV = 60 µm, {creep_duration:g} s (Fig. 18-d)", creep_z, 15.0, "µm",
-            "§IV-E quotes 13 µm for the same curve")
-    out.add("Y_RV → Z coupling creep (Fig. 18-b)", creep_yz, 6.5, "µm", "§IV-E quotes 7.5 µm")
-    out.add("Z_RV → Y coupling creep (Fig. 18-c)", creep_zy, -1.0, "µm", "paper: decreases from 6 to 5 µm")
+            "§IV-E quotes 13 µm for the same curve", kind="calibrated")
+    out.add("Y_RV → Z coupling creep (Fig. 18-b)", creep_yz, 6.5, "µm", "§IV-E quotes 7.5 µm", kind="calibrated")
+    out.add("Z_RV → Y coupling creep (Fig. 18-c)", creep_zy, -1.0, "µm", "paper: decreases from 6 to 5 µm", kind="calibrated")
     # --- D_YY, D_ZZ (eq 16): ARMAX on the steps, normalised by α so that G = α·D reproduces them
     fy_d, gy, oy = _armax_continuous(ty, ry, my.y, t0, 0.2, [(3, 3, 2), (3, 2, 2), (4, 4, 2), (2, 2, 1)], fs)
     fz_d, gz, oz = _armax_continuous(tz, rz, mz.z, t0, 0.2, [(4, 4, 2), (4, 3, 2), (3, 3, 2), (2, 2, 1)], fs)
@@ -360,12 +368,13 @@ def decoupled_model(bench, s2: StepResult, s3: StepResult, *, creep_duration: fl
         z0 = np.zeros_like(t)
         m = bench.measure(z0, z0, f_y=f if axis == "y" else None, f_z=f if axis == "z" else None)
         comp[axis] = C.read_step(t, m.y if axis == "y" else m.z, t0, fmax / 2).final / (fmax / 2)
-    out.add("compliance c_Y from a 10 mN force step", comp["y"], 0.625, "µm/mN", "paper: from [34]")
-    out.add("compliance c_Z from a 2.5 mN force step", comp["z"], 5.0, "µm/mN", "paper: from [34]")
+    out.add("compliance c_Y from a 10 mN force step", comp["y"], 0.625, "µm/mN", "paper: from [34]", kind="calibrated")
+    out.add("compliance c_Z from a 2.5 mN force step", comp["z"], 5.0, "µm/mN", "paper: from [34]", kind="calibrated")
     # --- maximal disturbances (eq 17–18): coupling + creep + force
     d_y = abs(cz.final) + abs(creep_y) + comp["y"] * F_MAX_Y
     d_z = comp["z"] * F_MAX_Z + abs(creep_z) + abs(creep_yz)
     out.data["d"] = {"y": d_y, "z": d_z}
-    out.add("maximal disturbance d_Y (eq 17)", d_y, 22.5, "µm", "coupling + creep + c_Y·20 mN")
-    out.add("maximal disturbance d_Z (eq 18)", d_z, 45.5, "µm", "c_Z·5 mN + creep + coupling creep")
+    out.add("maximal disturbance d_Y (eq 17)", d_y, 22.5, "µm", "coupling + creep + c_Y·20 mN: a sum of calibrated terms", kind="calibrated")
+    out.add("maximal disturbance d_Z (eq 18)", d_z, 45.5, "µm", "c_Z·5 mN + creep + coupling creep: a sum of calibrated terms",
+            kind="calibrated")
     return out

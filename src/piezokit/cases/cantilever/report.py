@@ -7,7 +7,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from piezokit.cases.results import pyplot, quantity_table, save_figure
+from piezokit.cases.results import pyplot, quantity_tables, save_figure
 from piezokit.report.html import Figure, Report, write_html
 
 
@@ -248,6 +248,6 @@ def write_report(steps: dict, quantities: list, out: Path, intro: str, sections)
     ]
     rep = Report(title="Seed 001 — 2-DOF piezocantilever: PI compensation, ZV shaping, decoupled H∞",
                  intro=intro,
-                 tables=(quantity_table(quantities),),
+                 tables=quantity_tables(quantities),
                  figures=tuple(figs), sections=tuple(sections))
     return write_html(rep, out / "report.html")

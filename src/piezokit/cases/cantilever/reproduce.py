@@ -30,8 +30,11 @@ READINGS = (
         "Eq 16: D is identified by ARMAX on the 5 kHz step records and converted with the exact ZOH "
         "inverse (matrix logarithm); G = α·D is made to reproduce the measured step, i.e. D is the step "
         "model divided by α. Eq 20: o2 = W_e·y (measured output), which gives the printed W_e K S G entry; "
-        "the sign of the last printed entry does not affect any norm. The weights W1, W2 of eq 23–24 are "
-        "specifications and are used as printed; G and W_e are the identified ones. "
+        "the sign of the last printed entry does not affect any norm. W2 of eq 23–24 is used as printed; W1 keeps "
+        "its numerator but its pole moves from −0.75 to −0.001 rad/s (an ε-shifted integrator): the printed "
+        "W1 bounds the static error by γ/100 ≈ 1.5 % (the paper's own K_Y, K_Z on its own eq 16 models leave "
+        "2.3 % and 1.8 % 0.3 s after a step), while Fig. 26 shows it tending to zero. γ is the same with "
+        "either pole. G and W_e are the identified ones. "
         "Creep is read as the drift from 0.2 s after the step to the last second of the 600 s record. "
         "Overshoots and settling times are read on the 5 kHz sensor samples (2 % band)."),),
     ("The virtual plant", (
@@ -53,8 +56,12 @@ READINGS = (
         "4 µm vs 6 µm creep, 15 vs 13 µm, a_ZY = 0.2 vs a 4 µm step coupling); the plant matches the "
         "first of each pair, and a strongly asymmetric Z→Y coupling reconciles the last one. "
         "K_Y comes out one order above the paper's 6 because the ARMAX model of the shaped Y step needs four "
-        "poles for a stable continuous model. The Z settling time in closed loop is about 85 ms against "
-        "70 ms, consistent with γ_Z > 1 (the paper: 'the specifications were too severe')."),),
+        "poles for a stable continuous model. The Z settling time in closed loop is about 89 ms against "
+        "70 ms, consistent with γ_Z > 1 (the paper: 'the specifications were too severe'). With the "
+        "integrator Z's static error is below 0.1 %, but Y keeps about 1.2 % at 0.25–0.3 s after a step: "
+        "W_Y1·W_Y2 = (s + 150)/(s + 6) with the printed W1 allows |S| ≈ 4 % below 6 rad/s, and the "
+        "controller's zero near −3 rad/s (paper: −2.84) leaves a slow tail of about 0.3 s that the "
+        "integrator only removes later (model: 0.17 % after 1 s)."),),
 )
 
 

@@ -14,6 +14,14 @@ reading of :func:`piezokit.design.plants.cantilever_problem`, which hard-codes t
 model; here the same structure is assembled with
 :func:`piezokit.design.plants.interconnect_plant` around the identified G.
 
+Integral action (our reading, not printed): eq 23–24's W1 = (s + 75)/(s + 0.75) bounds
+|S(0)| by γ/100, i.e. ≈ 1.5 % of static error, and the paper's own K_Y, K_Z (eq 25–26) on its
+own D_YY, D_ZZ (eq 16) leave 2.3 % and 1.8 % 0.3 s after a step; its "static errors tend
+towards zero" (Fig. 26) needs integral action. W1's pole is therefore moved from −0.75 to
+−:data:`W1_POLE` (the standard ε-shifted integrator of H∞ mixed sensitivity: the generalized
+plant stays stabilizable, K gets a pole at −ε). Numerator and high-frequency gain are kept, so
+γ is unchanged (1.443 / 1.603 with either pole, a test checks it).
+
 The full-order controllers are reduced by balanced truncation to orders 2 (K_Y) and 4 (K_Z)
 as in §V-C, re-checked on the generalized plant, discretized (Tustin) at 5 kHz and the sampled
 loop with the ZOH-sampled nominal model checked for stability and margins.
@@ -39,6 +47,17 @@ from piezokit.dynamics import lti
 ORDERS = {"y": 2, "z": 4}
 PAPER_GAMMA = {"y": 1.43, "z": 1.61}
 PAPER_FULL_ORDER = {"y": 6, "z": 7}
+#: rad/s: the pole of W1 (printed: 0.75); ε-shifted integrator, see the module text.
+W1_POLE = 1e-3
+
+
+def weights(axis: str, w1_pole: float = W1_POLE) -> dict:
+    """W1, W2, W_e of eq 23–24 with W1 = (s + 75)/(s + ``w1_pole``) (0.75 gives the printed W1)."""
+    ws = cantilever_weights(axis)
+    if w1_pole != 0.75:
+        s = control.tf("s")
+        ws = dict(ws, W1=(s + 75) / (s + w1_pole))
+    return ws
 
 
 def _named(sys, name, inputs, outputs) -> control.StateSpace:
@@ -46,9 +65,10 @@ def _named(sys, name, inputs, outputs) -> control.StateSpace:
     return control.ss(s.A, s.B, s.C, s.D, name=name, inputs=inputs, outputs=outputs)
 
 
-def axis_problem(G, w_e: float, axis: str):
-    """Generalized plant of eq 20 for one axis (inputs [δ_R, b, u], outputs [o1, o2, e])."""
-    ws = cantilever_weights(axis)
+def axis_problem(G, w_e: float, axis: str, w1_pole: float = W1_POLE):
+    """Generalized plant of eq 20 for one axis (inputs [δ_R, b, u], outputs [o1, o2, e]), with
+    W1's pole at −``w1_pole`` (see :func:`weights`)."""
+    ws = weights(axis, w1_pole)
     blocks = [_named(G, "G", ["u"], ["yg"]),
               _named(ws["W1"], "W1", ["e"], ["o1"]),
               _named(ws["W2"], "W2", ["b"], ["bw"]),
@@ -57,6 +77,14 @@ def axis_problem(G, w_e: float, axis: str):
               control.summing_junction(["delta_R", "-y"], "e")]
     prob = interconnect_plant(blocks, ["delta_R", "b"], ["u"], ["o1", "o2"], ["e"])
     return prob, ws
+
+
+def full_order_design(G, w_e: float, axis: str, w1_pole: float = W1_POLE):
+    """The full-order verified H∞ design of eq 19–24 for one axis (a :class:`HinfDesign`)."""
+    prob, _ = axis_problem(G, w_e, axis, w1_pole)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RegularizationWarning)
+        return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, regularize=True, time_limit=20.0)
 
 
 def design_axis(G, w_e: float, axis: str, fs: float) -> dict:
@@ -87,12 +115,15 @@ def design_controllers(s4: StepResult, fs: float) -> StepResult:
         A = axis.upper()
         out.add(f"K_{A} full order (§V-C)", r["full"].order, PAPER_FULL_ORDER[axis], "",
                 f"plant order {control.ss(G).nstates} + W1 (1) + W2 (2)")
+        printed = full_order_design(G, w_e, axis, 0.75).gamma
         out.add(f"γ_{A}, full-order controller (eq 25–26)", r["full"].gamma, PAPER_GAMMA[axis], "",
-                "the paper prints γ with the reduced controller")
+                f"set by W1·W2 whatever the plant (the same for 0.5× and 2× the plant, tested); with the "
+                f"printed W1 pole 0.75: {printed:.3f}", kind="design-fixed")
         out.add(f"γ_{A}, controller reduced to order {ORDERS[axis]} (eq 25–26)", r["reduced"].gamma,
-                PAPER_GAMMA[axis], "", "verified ‖F_l(P, K_r)‖∞ on the generalized plant")
+                PAPER_GAMMA[axis], "", "verified ‖F_l(P, K_r)‖∞ on the generalized plant; depends on the "
+                "reduction of the identified model")
         out.add(f"K_{A} reduced, 5 kHz Tustin: sampled nominal loop stable", float(r["check"].stable),
-                1.0, "bool")
+                None, "bool", "1 = stable; the paper's loop is stable (a verdict, not scored)")
         mg = r["check"].margins
         if mg is not None:
             out.add(f"K_{A} sampled nominal loop: phase margin", mg.phase_margin, None, "deg")
@@ -104,5 +135,5 @@ def design_controllers(s4: StepResult, fs: float) -> StepResult:
                     "specification: 40 ms")
         dc = float(np.squeeze(control.dcgain(r["K"])))
         out.add(f"K_{A} reduced: static gain", dc if math.isfinite(dc) else math.inf, None, "",
-                "eq 25–26 have poles at −0.75 and −6 / −0.0055: large but finite DC gain")
+                f"K has a pole at −{W1_POLE:g} rad/s (near-integrator W1); eq 25–26 have −0.75 and −6 / −0.0055")
     return out

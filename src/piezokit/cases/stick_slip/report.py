@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from piezokit.cases.results import pyplot, quantity_table, save_figure
+from piezokit.cases.results import pyplot, quantity_tables, save_figure
 from piezokit.report.html import Figure, Report, write_html
 
 READINGS = (
@@ -171,6 +171,6 @@ def write_report(steps: dict, quantities: list, out: Path, wall: float) -> Path:
     intro = (f"Seed 002 procedure run on the virtual stick-slip axis in {wall:.1f} s. Every identified model and "
              "controller below comes from bench measurements; the paper's values are shown for comparison only.")
     rep = Report(title="Seed 002 — stick-slip axis: mixed stepping/scanning control", intro=intro,
-                 tables=(quantity_table(quantities),),
+                 tables=quantity_tables(quantities),
                  figures=tuple(figs), sections=READINGS)
     return write_html(rep, out / "report.html")

@@ -8,12 +8,34 @@ its figures and ``results.json`` into ``out_dir``.
 
 from __future__ import annotations
 
+import dataclasses as dc
 import time
 from pathlib import Path
 
 from piezokit.cases.results import write_results
 from piezokit.cases.stick_slip import mixed, procedure, stepping
 from piezokit.cases.stick_slip.plant import make_bench
+
+
+#: Row name prefix → why it is ``calibrated`` (the virtual axis was set to measure as the paper).
+CALIBRATED = {
+    "Fig 3b resonance": "the bench's modes were set at the paper's 2061 / 3652 / 6761 Hz",
+    "§3.1.3 mean slope a0": "the piezo stroke was set at about 2.5 µm for 100 V",
+}
+
+
+def classify(quantities) -> list:
+    """The rows with their kind: those of :data:`CALIBRATED` become ``calibrated`` (reason in the
+    note); the rest stay ``predicted`` (the γ_x row is unsure: no test shows it set by the weights)."""
+    out = []
+    for q in quantities:
+        why = next((w for p, w in CALIBRATED.items() if q.name.startswith(p)), None)
+        if why is not None:
+            q = dc.replace(q, kind="calibrated", note=f"{q.note}; {why}" if q.note else why)
+        elif q.name.startswith("§3.2.3 γ_x"):
+            q = dc.replace(q, note=f"{q.note}; kind unsure: may be set by the weights (not tested)")
+        out.append(q)
+    return out
 
 
 def run(*, duration: float = 4.5) -> tuple[dict, list]:
@@ -26,7 +48,7 @@ def run(*, duration: float = 4.5) -> tuple[dict, list]:
     s["scanning"] = procedure.scanning_steps(bench, s["design"])
     s["stepping"] = stepping.stepping_experiments(bench)
     s["mixed"] = mixed.mixed_experiments(bench, s["design"], s["hysteresis"], s["stepping"], duration=duration)
-    return s, [q for st in s.values() for q in st.quantities]
+    return s, classify([q for st in s.values() for q in st.quantities])
 
 
 def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:

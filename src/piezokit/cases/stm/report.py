@@ -136,8 +136,10 @@ READINGS = (
 NOTE_LABELS = {"mae_x_nm": "MAE x", "mae_y_nm": "MAE y", "sd_z_pA": "current SD"}
 
 
-def write_reproduce_report(result: dict, figs, out_dir: Path) -> Path:
-    """The HTML report of ``piezokit reproduce stm``."""
+def write_reproduce_report(result: dict, quantities, figs, out_dir: Path) -> Path:
+    """The HTML report of ``piezokit reproduce stm``: the common row tables of ``quantities``
+    (:func:`piezokit.cases.results.quantity_tables`), then the detailed tables of ``result``."""
+    from piezokit.cases.results import quantity_tables
     from piezokit.report.html import write_html
 
     rows = []
@@ -163,7 +165,7 @@ def write_reproduce_report(result: dict, figs, out_dir: Path) -> Path:
         title="Seed 000 reproduction: 3-axis STM, SISO vs MIMO H∞ with feedforward",
         intro=(f"9 nonlinear simulations (eq 1-15, Bouc-Wen x/y, exact tunneling law) and the current step, "
                f"{result['wall_s']:.0f} s wall. Notes beside a number explain differences of more than a factor 2."),
-        tables=(Table("Ours vs paper Tables 2-4", ("trajectory", "case", "MAE x (nm, % of range)", "paper (nm)",
+        tables=quantity_tables(quantities) + (Table("Ours vs paper Tables 2-4", ("trajectory", "case", "MAE x (nm, % of range)", "paper (nm)",
                                                    "MAE y (nm, % of range)", "paper (nm)", "current SD (pA)",
                                                    "paper (pA)", "time in ±5 %", "note"), tuple(rows),
                       note="MAE: mean absolute tracking error over the scan (eq 27). Current SD: standard "

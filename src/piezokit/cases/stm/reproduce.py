@@ -17,8 +17,10 @@ import control
 import numpy as np
 
 from piezokit import scenarios
+from piezokit.cases.results import case_result, print_table
 from piezokit.cases.stm import metrics as MT
 from piezokit.cases.stm import report as R
+from piezokit.cases.stm import rows as ROWS
 from piezokit.cases.stm import scenario as S
 from piezokit.cases.stm.designs import designs, loop_plant
 from piezokit.cases.stm.model import build_diagram
@@ -125,7 +127,8 @@ def _variants(base: dict, short: float | None = None) -> list[dict]:
 
 def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | None = None) -> dict:
     """Run the 9 simulations, the step and the reading variants; write the report; print the
-    tables (unless ``as_json``); return the JSON-ready results.
+    tables (unless ``as_json``); return the JSON-ready results in the common schema of
+    :func:`piezokit.cases.results.case_result` (rows built by :mod:`piezokit.cases.stm.rows`).
 
     ``scan_duration`` (s) shortens every scan (tests); by default each runs its full scenario.
     """
@@ -180,54 +183,12 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
                        "paper_overshoot_pct": PAPER_STEP["overshoot_pct"]},
               "designs": ds.summary(), "variants": variants,
               "scan_duration_s": scan_duration, "wall_s": time.perf_counter() - t_start}
-    (out_dir / "results.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
-    R.write_reproduce_report(result, figs, out_dir)
+    quantities = ROWS.quantities(result)
+    R.write_reproduce_report(result, quantities, figs, out_dir)
+    doc = case_result(case="stm", seed="000", quantities=quantities, wall_time_s=time.perf_counter() - t_start,
+                      report="report.html", scan_duration_s=scan_duration)
+    (out_dir / "results.json").write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
     if not as_json:
-        print_tables(result)
-    return result
+        print_table(quantities)
+    return doc
 
-
-def print_tables(result: dict) -> None:
-    """Our table beside the paper's (Tables 2–4), the improvement, the step and the variants."""
-    from rich.console import Console
-    from rich.table import Table
-
-    con = Console(width=160)
-    for traj in S.TRAJECTORIES:
-        t = Table(title=f"{traj} scanning: ours vs paper (Table {2 + S.TRAJECTORIES.index(traj)})")
-        for c in ("case", "MAE x nm", "paper", "MAE y nm", "paper", "SD i_t pA", "paper", "in ±5 %", "note"):
-            t.add_column(c, justify="left" if c in ("case", "note") else "right")
-        for r in result["runs"]:
-            if r["trajectory"] != traj:
-                continue
-            note = "; ".join(f"{k}: {v}" for k, v in r["notes"].items())
-            t.add_row(r["case"], f"{r['mae_x_nm']:.2f} ({r['mae_x_pct']:.2f} %)", f"{r['paper_mae_x_nm']:.2f}",
-                      f"{r['mae_y_nm']:.2f} ({r['mae_y_pct']:.2f} %)", f"{r['paper_mae_y_nm']:.2f}",
-                      f"{r['sd_z_pA']:.2f}", f"{r['paper_sd_z_pA']:.2f}", f"{100 * r['in_band']:.1f} %",
-                      (note[:90] + "…") if len(note) > 90 else note)
-        con.print(t)
-    t = Table(title="Improvement of the current SD, case III over case II")
-    for c in ("trajectory", "ours %", "paper %"):
-        t.add_column(c)
-    for r in result["improvement"]:
-        t.add_row(r["trajectory"], f"{r['improvement_pct']:.1f}", f"{r['paper_improvement_pct']:.1f}")
-    con.print(t)
-    st = result["step"]
-    con.print(f"current step (case III): nonlinear, true i_t: settling {st['nonlinear']['settling_ms']:.3f} ms, "
-              f"overshoot {st['nonlinear']['overshoot_pct']:.2f} %; nonlinear, sensed i_t: "
-              f"{st['nonlinear_sensed']['settling_ms']:.3f} ms, {st['nonlinear_sensed']['overshoot_pct']:.2f} %; "
-              f"linear design loop {st['linear']['settling_ms']:.3f} ms, "
-              f"{st['linear']['overshoot_pct']:.2f} %; paper ≈0.2 ms, ≈0 %")
-    t = Table(title="Readings that change the result (raster)")
-    for c in ("reading", "case", "scan s", "MAE x nm", "MAE y nm", "SD i_t pA", "in ±5 %"):
-        t.add_column(c)
-    for v in result["variants"]:
-        t.add_row(v["reading"], v["case"], f"{v['scan_s']:g}", f"{v['mae_x_nm']:.2f}", f"{v['mae_y_nm']:.2f}",
-                  f"{v['sd_z_pA']:.2f}", f"{100 * v['in_band']:.1f} %")
-    con.print(t)
-    t = Table(title="H∞ designs (verified γ)")
-    for c in ("design", "order", "γ", "paper order", "paper γ"):
-        t.add_column(c)
-    for d in result["designs"]:
-        t.add_row(d["design"], str(d["order"]), f"{d['gamma']:.3f}", str(d["paper_order"]), f"{d['paper_gamma']:.2f}")
-    con.print(t)

@@ -1,0 +1,62 @@
+"""The rows of ``piezokit reproduce stm`` in the common schema of :mod:`piezokit.cases.results`.
+
+:func:`quantities` turns the detailed result that :func:`piezokit.cases.stm.reproduce.reproduce`
+assembles (runs, improvement, step, designs, reading variants) into :class:`Quantity` rows.
+
+Kinds: the plant is the paper's own model (eq 1–15, Table 1), so no number here was set to
+match a result; every row is ``predicted``. The case-I current SD depends on the sensor noise,
+which the paper prints as 10 mV/√Hz and the scenarios read as 10 µV/√Hz band-limited at 13 kHz
+(not fitted to case I), so those rows are predicted too, with a note. The H∞ γ rows are
+predicted: with the paper's plant and weights nothing was tuned, and no test shows them set by
+the weights alone. Reading variants have no paper number (they show what a reading changes).
+"""
+
+from __future__ import annotations
+
+from piezokit.cases.results import Quantity
+
+#: Metric key → (row label, unit).
+METRICS = {"mae_x_nm": ("MAE x (eq 27)", "nm"), "mae_y_nm": ("MAE y (eq 27)", "nm"),
+           "sd_z_pA": ("current SD (eq 28)", "pA")}
+_TABLE = {"raster": 2, "spiral": 3, "lissajous": 4}
+
+
+def _run_rows(r: dict) -> list[Quantity]:
+    out = []
+    where = f"{r['trajectory']}, case {r['case']}"
+    for key, (label, unit) in METRICS.items():
+        note = r["notes"].get(key, "")
+        if key == "sd_z_pA" and r["case"] == "I":
+            note = ("set by the sensor noise, read as 10 µV/√Hz band-limited at 13 kHz (not fitted); "
+                    + note).rstrip("; ")
+        out.append(Quantity(f"{where}: {label} (Table {_TABLE[r['trajectory']]})", r[key], r[f"paper_{key}"],
+                            unit, note))
+    out.append(Quantity(f"{where}: time with the current in ±5 %", 100 * r["in_band"], None, "%",
+                        f"max deviation {r['max_dev_pct']:.1f} %; the paper asks < 5 % deviation"))
+    return out
+
+
+def quantities(result: dict) -> list[Quantity]:
+    """Rows of the detailed STM result ``result`` (keys ``runs``, ``improvement``, ``step``,
+    ``designs``, ``variants``), in that order."""
+    q = [row for r in result["runs"] for row in _run_rows(r)]
+    for r in result["improvement"]:
+        q.append(Quantity(f"{r['trajectory']}: current SD improvement, case III over II (§VI)", r["improvement_pct"],
+                          r["paper_improvement_pct"], "%", ""))
+    st = result["step"]
+    for key, label in (("nonlinear", "nonlinear engine, true i_t"), ("nonlinear_sensed", "nonlinear engine, "
+                       "sensed i_t"), ("linear", "linear design loop (eq 13)")):
+        q.append(Quantity(f"current step 0.25 → 0.5 nA, {label}: 2 % settling (Fig 16)", st[key]["settling_ms"],
+                          st["paper_settling_ms"], "ms", "case III, noise off"))
+        q.append(Quantity(f"current step 0.25 → 0.5 nA, {label}: overshoot (Fig 16)", st[key]["overshoot_pct"],
+                          st["paper_overshoot_pct"], "%", "paper ≈ 0; the paper requires < 5 %"))
+    for d in result["designs"]:
+        q.append(Quantity(f"H∞ design {d['design']}: order", d["order"], d["paper_order"], "", ""))
+        q.append(Quantity(f"H∞ design {d['design']}: verified γ", d["gamma"], d["paper_gamma"], "",
+                          "γ re-checked on the closed loop"))
+    for v in result["variants"]:
+        where = f"variant '{v['reading']}', {v['trajectory']} case {v['case']} ({v['scan_s']:g} s)"
+        for key, (label, unit) in METRICS.items():
+            q.append(Quantity(f"{where}: {label}", v[key], None, unit, "a reading, not the paper's number"))
+        q.append(Quantity(f"{where}: time in ±5 %", 100 * v["in_band"], None, "%", "a reading"))
+    return q
