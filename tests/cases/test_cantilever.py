@@ -201,9 +201,12 @@ def test_reduced_discrete_controllers_are_stable(run):
 def test_closed_loop_on_the_bench(run):
     assert q(run, "Y_R steps ±20 µm: max overshoot") < 2.0
     assert q(run, "Z_R steps ±60 µm: max overshoot") < 2.0
-    assert q(run, "Y_R steps: max static error") < 5.0
-    assert q(run, "Z_R steps: max static error") < 5.0
-    assert q(run, "Y_R steps: max 2 % settling") < 80.0
+    # integral action (W1 pole at −1e-3 rad/s): the static error tends to zero as in Fig. 26
+    assert q(run, "Y_R steps: max static error") < 0.2
+    assert q(run, "Z_R steps: max static error") < 0.2
+    # the slow closed-loop mode is still there 0.25–0.3 s after a Y step (see the next tests)
+    assert q(run, "Y_R steps: max error 0.25–0.3 s after the step") > 0.2
+    assert q(run, "Y_R steps: max 2 % settling") < 200.0
     assert q(run, "max |Z/Y_R|") < -30.0
     assert q(run, "max |Y/Z_R|") < -20.0
     assert q(run, "max |Y/Y_R|") < 0.5
@@ -231,3 +234,60 @@ def test_report_and_json(run, tmp_path, monkeypatch):
     json.dumps(out)
     assert (tmp_path / "report.html").exists()
     assert len(list(tmp_path.glob("fig*.png"))) >= 11
+
+
+# ------------------------------------------------------------------ what the weights fix
+
+def _paper_plant(axis):
+    from piezokit.design.plants import cantilever_plant
+    return cantilever_plant(axis)
+
+
+@pytest.mark.parametrize("axis, w_e", [("y", 0.33), ("z", 0.024)])
+def test_gamma_is_design_fixed(axis, w_e):
+    """γ_Y, γ_Z are set by W1·W2 whatever the plant: the paper's model, 0.5× and 2× of it and a
+    first-order lag give the same γ (so the rows are marked design-fixed); moving W1's pole from
+    −0.75 to the near-integrator −1e-3 does not change it either."""
+    from piezokit.cases.cantilever import synthesis as SY
+
+    G = _paper_plant(axis)
+    s = control.tf("s")
+    gammas = [SY.full_order_design(g, w_e, axis).gamma for g in (G, 0.5 * G, 2.0 * G, 1 / (s / 300 + 1))]
+    assert max(gammas) / min(gammas) < 1.02
+    assert SY.full_order_design(G, w_e, axis, SY.PRINTED_W1_POLE).gamma == pytest.approx(gammas[0], rel=0.01)
+    # the claim can fail: an uncertainty weight 10× larger does change γ
+    assert SY.full_order_design(G, 10 * w_e + 2.0, axis).gamma > 1.1 * gammas[0]
+
+
+def _step_error(G, K, t):
+    T = control.feedback(control.ss(G) * K, 1)
+    tt = np.linspace(0.0, max(t), 20001)
+    y = control.step_response(T, tt).outputs.ravel()
+    return [abs(1.0 - np.interp(ti, tt, y)) for ti in t]
+
+
+def test_paper_controllers_leave_a_static_error_on_the_paper_models():
+    """Why W1 gets an integrator: eq 25–26 on eq 16 leave > 1 % at 0.3 s and 1.5 s (the printed
+    W1 bounds |S(0)| by γ/100), not the zero of Fig. 26."""
+    s = control.tf("s")
+    k_y = 0.245 * (s + 531) * (s + 2.84) / ((s + 6) * (s + 0.75))
+    k_z = (539 * (s + 327) * (s + 0.0059) * (s**2 - 8488 * s + 4.1e6)
+           / ((s + 1.4e6) * (s + 1.2e4) * (s + 0.75) * (s + 0.0055)))
+    for axis, K in (("y", k_y), ("z", k_z)):
+        assert min(_step_error(_paper_plant(axis), K, (0.3, 1.5))) > 0.01
+
+
+def test_near_integrator_w1_removes_the_static_error_on_the_paper_models():
+    from piezokit.cases.cantilever import synthesis as SY
+
+    for axis, w_e, order in (("y", 0.2, 2), ("z", 0.002, 4)):
+        G = _paper_plant(axis)
+        full = SY.full_order_design(G, w_e, axis)
+        printed = SY.full_order_design(G, w_e, axis, SY.PRINTED_W1_POLE)
+        e_int = _step_error(G, full.K, (0.3, 1.5))
+        e_printed = _step_error(G, printed.K, (0.3, 1.5))
+        assert e_int[1] < 0.002 < e_printed[1]
+        if axis == "z":
+            assert e_int[0] < 0.002
+        else:        # Y: the slow mode near −3 rad/s is still 1 % at 0.3 s
+            assert e_int[0] > 0.005

@@ -42,22 +42,32 @@ from piezokit.design.hinf import RegularizationWarning
 from piezokit.design.plants import cantilever_weights
 from piezokit.design.verify import plant_loop_stable
 from piezokit.dynamics import lti
+from piezokit.errors import ParameterError
 
 #: Reduced orders of §V-C.
 ORDERS = {"y": 2, "z": 4}
 PAPER_GAMMA = {"y": 1.43, "z": 1.61}
 PAPER_FULL_ORDER = {"y": 6, "z": 7}
-#: rad/s: the pole of W1 (printed: 0.75); ε-shifted integrator, see the module text.
+#: rad/s: the pole of W1 as printed in eq 23–24.
+PRINTED_W1_POLE = 0.75
+#: rad/s: the pole of W1 used (ε-shifted integrator, see the module text).
 W1_POLE = 1e-3
 
 
 def weights(axis: str, w1_pole: float = W1_POLE) -> dict:
-    """W1, W2, W_e of eq 23–24 with W1 = (s + 75)/(s + ``w1_pole``) (0.75 gives the printed W1)."""
+    """W1, W2, W_e of eq 23–24 with W1 = (s + 75)/(s + ``w1_pole``).
+
+    Parameters
+    ----------
+    axis : {"y", "z"}
+    w1_pole : float
+        rad/s, > 0; :data:`PRINTED_W1_POLE` gives the printed W1.
+    """
+    if not (isinstance(w1_pole, (int, float)) and math.isfinite(w1_pole) and w1_pole > 0):
+        raise ParameterError(f"w1_pole: expected a positive number of rad/s, got {w1_pole!r}")
     ws = cantilever_weights(axis)
-    if w1_pole != 0.75:
-        s = control.tf("s")
-        ws = dict(ws, W1=(s + 75) / (s + w1_pole))
-    return ws
+    s = control.tf("s")
+    return dict(ws, W1=(s + 75) / (s + w1_pole))
 
 
 def _named(sys, name, inputs, outputs) -> control.StateSpace:
@@ -90,9 +100,7 @@ def full_order_design(G, w_e: float, axis: str, w1_pole: float = W1_POLE):
 def design_axis(G, w_e: float, axis: str, fs: float) -> dict:
     """Synthesis, reduction, discretization and checks for one axis."""
     prob, ws = axis_problem(G, w_e, axis)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RegularizationWarning)
-        full = hinf_synthesis(prob.P, prob.nmeas, prob.ncon, regularize=True, time_limit=20.0)
+    full = full_order_design(G, w_e, axis)
     red = reduce_design(full, ORDERS[axis], sample_rate=fs)
     kd = discretize(red.K, fs, "tustin")
     chk = check_discrete_loop(G, kd, fs)
@@ -115,7 +123,7 @@ def design_controllers(s4: StepResult, fs: float) -> StepResult:
         A = axis.upper()
         out.add(f"K_{A} full order (§V-C)", r["full"].order, PAPER_FULL_ORDER[axis], "",
                 f"plant order {control.ss(G).nstates} + W1 (1) + W2 (2)")
-        printed = full_order_design(G, w_e, axis, 0.75).gamma
+        printed = full_order_design(G, w_e, axis, PRINTED_W1_POLE).gamma
         out.add(f"γ_{A}, full-order controller (eq 25–26)", r["full"].gamma, PAPER_GAMMA[axis], "",
                 f"set by W1·W2 whatever the plant (the same for 0.5× and 2× the plant, tested); with the "
                 f"printed W1 pole 0.75: {printed:.3f}", kind="design-fixed")
