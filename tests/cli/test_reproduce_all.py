@@ -77,3 +77,14 @@ def test_unknown_case_and_missing_doc_page_are_one_line_errors(tmp_path, monkeyp
     r = runner.invoke(app, ["reproduce", "afm", "--docs", str(tmp_path), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "afm.md is not a file" in r.stderr
     assert calls == []                   # checked before any case runs
+
+
+def test_all_checks_every_case_folder_before_the_first_case(tmp_path, monkeypatch):
+    calls = []
+    _install(monkeypatch, calls)
+    out = tmp_path / "rep"
+    (out / "afm").mkdir(parents=True)
+    (out / "afm" / "mine.txt").write_text("keep")
+    r = runner.invoke(app, ["reproduce", "all", "--out", str(out)])
+    assert r.exit_code == 2 and "afm" in r.stderr and "not empty" in r.stderr
+    assert calls == [] and sorted(p.name for p in out.iterdir()) == ["afm"]

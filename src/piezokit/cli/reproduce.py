@@ -90,6 +90,10 @@ def register(app: typer.Typer) -> None:
         if case == ALL and target.exists() and not target.is_dir():
             fail(f"--out: {target} is a file, expected a folder")
         if case == ALL:
+            from piezokit.cases.runfolder import check_out_dir
+
+            for name in names:     # every case folder checked before the first case runs
+                check_out_dir(target / name, overwrite=overwrite, name=f"--out ({name})")
             target.mkdir(parents=True, exist_ok=True)
         results = []
         for name in names:
