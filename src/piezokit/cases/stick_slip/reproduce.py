@@ -26,14 +26,13 @@ CALIBRATED = {
 
 def classify(quantities) -> list:
     """The rows with their kind: those of :data:`CALIBRATED` become ``calibrated`` (reason in the
-    note); the rest stay ``predicted`` (the γ_x row is unsure: no test shows it set by the weights)."""
+    note); the rest stay ``predicted``. γ_x is predicted, not design-fixed: the paper does not
+    print its weights, so ours are built from the identified uncertainty."""
     out = []
     for q in quantities:
         why = next((w for p, w in CALIBRATED.items() if q.name.startswith(p)), None)
         if why is not None:
             q = dc.replace(q, kind="calibrated", note=f"{q.note}; {why}" if q.note else why)
-        elif q.name.startswith("§3.2.3 γ_x"):
-            q = dc.replace(q, note=f"{q.note}; kind unsure: may be set by the weights (not tested)")
         out.append(q)
     return out
 
