@@ -9,7 +9,7 @@ from piezokit.design.plants import stick_slip_x_model
 from piezokit.errors import DataError, IdentificationError, ParameterError
 from piezokit.ident.frequency import estimate_frf, fit_rational
 from piezokit.ident.linear import (fit_armax, fit_arx, fit_percent, fit_step_second_order, prbs,
-                                   residual_whiteness)
+                                   residual_whiteness, select_armax)
 
 
 @pytest.mark.parametrize("noise", [0.0, 0.01, 0.03])
@@ -117,3 +117,45 @@ def test_rational_fit_exact_data():
     fit = fit_rational(f, h, 2, 1)
     assert fit.fit_percent > 99.99
     np.testing.assert_allclose(np.sort(np.abs(fit.poles)), [2000, 2000], rtol=1e-6)
+
+
+def _two_mode_data(seed, n=2**13 - 1, noise=0.05):
+    """PRBS through a known two-mode model (2061 and 3652 Hz, antiresonance below the second, as
+    on the stick-slip axis), ZOH at 25 kHz, one sample of delay, coloured output noise."""
+    fs = 25_000.0
+    s = control.tf("s")
+    w1, w2, wz = 2 * np.pi * 2061.0, 2 * np.pi * 3652.0, 0.85 * 2 * np.pi * 3652.0
+    g = (1 / (s**2 / w1**2 + 2 * 0.04 * s / w1 + 1)
+         * (s**2 / wz**2 + 2 * 0.03 * s / wz + 1) / (s**2 / w2**2 + 2 * 0.03 * s / w2 + 1))
+    gd = control.c2d(control.ss(g), 1 / fs, "zoh")
+    u = prbs(n, order=13, amplitude=1.0)
+    y = np.asarray(control.forced_response(gd, np.arange(n) / fs, u).outputs).reshape(-1)
+    y = np.r_[0.0, y[:-1]]   # one sample of transport delay
+    rng = np.random.default_rng(seed)
+    v = sig.lfilter([1.0, 0.5], [1.0, -0.9], rng.standard_normal(n))
+    return u, y + noise * np.std(y) / np.std(v) * v, fs
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_select_armax_recovers_both_resonances(seed):
+    u, y, fs = _two_mode_data(seed)
+    sel = select_armax(u, y, [(n, n, 2) for n in (2, 4, 6, 8)], nk=(1, 2), dt=1 / fs)
+    res = sel.model.resonances_hz()
+    for f0 in (2061.0, 3652.0):
+        assert np.min(np.abs(res - f0)) / f0 < 0.05
+    # a model with one pole pair cannot hold two resonances: the held-out fit rejects it
+    low = [q for q in sel.candidates if q.na == 2]
+    assert max(q.validation_fit for q in low) < sel.chosen.validation_fit - 5
+    assert sel.chosen.na >= 4
+    assert sel.model.effective_delay() in (1, 2)
+    assert len(sel.candidates) == 8
+
+
+def test_select_armax_errors():
+    u, y, _ = _two_mode_data(1, n=500)
+    with pytest.raises(ParameterError, match="orders"):
+        select_armax(u, y, [])
+    with pytest.raises(ParameterError, match="holdout"):
+        select_armax(u, y, [(2, 2, 1)], holdout=0.95)
+    with pytest.raises(ParameterError, match="nk"):
+        select_armax(u, y, [(2, 2, 1)], nk=())

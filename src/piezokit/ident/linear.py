@@ -8,6 +8,7 @@
   PRBS).
 * :func:`fit_arx` (linear least squares) and :func:`fit_armax` (prediction-error
   minimization with :func:`scipy.optimize.least_squares`, started from ARX).
+* :func:`select_armax` — ARMAX orders and delay chosen by simulation fit on a held-out segment.
 * :func:`fit_percent`, :func:`residual_whiteness`.
 """
 
@@ -261,6 +262,23 @@ class LinearModelFit:
         L = max(num.size, den.size)
         return control.tf(np.pad(num, (0, L - num.size)), np.pad(den, (0, L - den.size)), self.dt)
 
+    def resonances_hz(self, max_damping: float = 0.3) -> np.ndarray:
+        """Natural frequencies (Hz, ascending) of the lightly damped pole pairs of A.
+
+        Each discrete pole z maps to s = ln(z)/dt; a pair counts when its damping ratio
+        −Re s/|s| is below ``max_damping``.
+        """
+        s = np.log(np.roots(self.a).astype(complex)) / self.dt
+        osc = s[(s.imag > 0) & (-s.real / np.abs(s) < max_damping)]
+        return np.sort(np.abs(osc) / (2 * np.pi))
+
+    def effective_delay(self, rel: float = 0.05) -> int:
+        """Input delay in samples counting the leading B coefficients below ``rel`` · max |b|
+        (a fit with nk one short of the true delay returns b_0 ≈ 0)."""
+        small = np.abs(self.b) < rel * np.abs(self.b).max()
+        lead = int(np.argmin(small)) if not small.all() else self.b.size
+        return self.nk + lead
+
     def simulate(self, u) -> np.ndarray:
         """Output of the deterministic part q^{-nk}B/A for input u."""
         num = np.concatenate([np.zeros(self.nk), self.b])
@@ -326,12 +344,30 @@ def fit_arx(u, y, na: int, nb: int, nk: int = 1, dt: float = 1.0) -> LinearModel
     return _finish(a, b, np.ones(1), nk, V.positive("dt", dt), u, y, e)
 
 
+def _shift(x, k):
+    """x delayed by k samples (zeros before the record)."""
+    out = np.zeros_like(x)
+    out[k:] = x[:x.size - k] if k else x
+    return out
+
+
 def fit_armax(u, y, na: int, nb: int, nc: int, nk: int = 1, dt: float = 1.0) -> LinearModelFit:
     """ARMAX model A y = q^{-nk} B u + C e by prediction-error minimization.
 
     The one-step predictor error is :math:`\\varepsilon = (A y - q^{-nk} B u) / C`; its sum of
-    squares is minimized with :func:`scipy.optimize.least_squares` from the ARX estimate
-    (c = 0). C is kept minimum phase by reflecting roots outside the unit circle.
+    squares is minimized with :func:`scipy.optimize.least_squares` (analytic Jacobian) from the
+    ARX estimate (c = 0). C is kept minimum phase by reflecting roots outside the unit circle.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output samples.
+    na, nb, nc : int
+        Orders of A, B and C.
+    nk : int
+        Input delay, samples.
+    dt : float
+        Sample time, s.
     """
     u, y, na, nb, nk = _check_io(u, y, na, nb, nk)
     nc = V.integer("nc", nc, minimum=0)
@@ -347,9 +383,18 @@ def fit_armax(u, y, na: int, nb: int, nc: int, nk: int = 1, dt: float = 1.0) -> 
         v = sig.lfilter(a, [1.0], y) - sig.lfilter(num, [1.0], u)
         return sig.lfilter([1.0], c, v)
 
+    def jac(p):
+        # dε/da_i = y(t−i)/C, dε/db_j = −u(t−nk−j)/C, dε/dc_k = −ε(t−k)/C
+        c = split(p)[2]
+        yc, uc = sig.lfilter([1.0], c, y), sig.lfilter([1.0], c, u)
+        ec = sig.lfilter([1.0], c, resid(p))
+        cols = [_shift(yc, i) for i in range(1, na + 1)] + [-_shift(uc, nk + j) for j in range(nb)]
+        cols += [-_shift(ec, k) for k in range(1, nc + 1)]
+        return np.column_stack(cols)
+
     p0 = np.concatenate([arx.a[1:], arx.b, np.zeros(nc)])
     try:
-        sol = so.least_squares(resid, p0, method="lm" if p0.size <= u.size else "trf")
+        sol = so.least_squares(resid, p0, jac=jac, method="lm" if p0.size <= u.size else "trf")
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise IdentificationError(f"fit_armax: prediction-error minimization failed ({exc})") from None
     a, b, c = split(sol.x)
@@ -360,3 +405,114 @@ def fit_armax(u, y, na: int, nb: int, nc: int, nk: int = 1, dt: float = 1.0) -> 
     p = np.concatenate([a[1:], b, c[1:]])
     e = resid(p)
     return _finish(a, b, c, nk, V.positive("dt", dt), u, y, e)
+
+
+@dataclass(frozen=True)
+class OrderCandidate:
+    """One model structure tried by :func:`select_armax`.
+
+    Attributes
+    ----------
+    na, nb, nc, nk : int
+        Orders of A, B, C and the input delay (samples).
+    validation_fit : float
+        Simulation fit on the held-out segment of the model fitted on the rest, %.
+    aic : float
+        Akaike criterion N ln(σ²) + 2 p of the one-step residuals on the estimation segment.
+    """
+
+    na: int
+    nb: int
+    nc: int
+    nk: int
+    validation_fit: float
+    aic: float
+
+    @property
+    def parameters(self) -> int:
+        """Number of estimated coefficients na + nb + nc."""
+        return self.na + self.nb + self.nc
+
+
+@dataclass(frozen=True)
+class OrderSelection:
+    """Result of :func:`select_armax`.
+
+    Attributes
+    ----------
+    model : LinearModelFit
+        The chosen structure refitted on the whole record.
+    chosen : OrderCandidate
+        Its entry in ``candidates``.
+    candidates : tuple of OrderCandidate
+        Every structure tried.
+    holdout : float
+        Share of the record held out for validation (its end).
+    """
+
+    model: LinearModelFit
+    chosen: OrderCandidate
+    candidates: tuple
+    holdout: float
+
+
+def select_armax(u, y, orders, *, nk=(1,), dt: float = 1.0, holdout: float = 0.3,
+                 tolerance: float = 1.0) -> OrderSelection:
+    """ARMAX structure chosen by simulation fit on a held-out segment, then refitted on all data.
+
+    Each (na, nb, nc) of ``orders`` and each delay of ``nk`` is fitted with :func:`fit_armax` on
+    the first 1 − ``holdout`` of the record; the fitted model is simulated from rest over the
+    whole input and scored on the held-out end (:func:`fit_percent`). The chosen structure is the
+    one with the fewest parameters whose validation fit is within ``tolerance`` percentage points
+    of the best (parsimony), and it is refitted on the whole record.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output samples.
+    orders : iterable of (int, int, int)
+        Candidate (na, nb, nc).
+    nk : iterable of int
+        Candidate input delays, samples.
+    dt : float
+        Sample time, s.
+    holdout : float
+        Share of the record (its end) used only for validation, in (0, 0.9).
+    tolerance : float
+        Percentage points of validation fit traded for fewer parameters, >= 0.
+
+    Raises
+    ------
+    ParameterError
+        If ``orders`` or ``nk`` is empty or ``holdout`` / ``tolerance`` is out of range.
+    """
+    u = V.finite_array("u", u, min_len=10)
+    y = V.finite_array("y", y, min_len=10)
+    V.same_length(u=u, y=y)
+    orders = [tuple(int(v) for v in o) for o in orders]
+    if not orders or any(len(o) != 3 for o in orders):
+        raise ParameterError("orders: expected a non-empty list of (na, nb, nc)")
+    delays = [int(k) for k in nk]
+    if not delays:
+        raise ParameterError("nk: expected at least one input delay")
+    holdout = V.real("holdout", holdout)
+    if not 0.0 < holdout < 0.9:
+        raise ParameterError(f"holdout: expected a share in (0, 0.9), got {holdout}")
+    tolerance = V.real("tolerance", tolerance)
+    if tolerance < 0:
+        raise ParameterError(f"tolerance: expected >= 0 percentage points, got {tolerance}")
+    n_est = int(round(u.size * (1.0 - holdout)))
+    val = slice(n_est, None)
+    cands = []
+    for na, nb, nc in orders:
+        for k in delays:
+            m = fit_armax(u[:n_est], y[:n_est], na, nb, nc, nk=k, dt=dt)
+            vfit = fit_percent(y[val], m.simulate(u)[val])
+            e = m.residuals
+            aic = float(e.size * math.log(float(e @ e) / e.size) + 2 * (na + nb + nc))
+            cands.append(OrderCandidate(na, nb, nc, k, vfit, aic))
+    best = max(q.validation_fit for q in cands)
+    chosen = min((q for q in cands if q.validation_fit >= best - tolerance),
+                 key=lambda q: (q.parameters, -q.validation_fit))
+    model = fit_armax(u, y, chosen.na, chosen.nb, chosen.nc, nk=chosen.nk, dt=dt)
+    return OrderSelection(model, chosen, tuple(cands), holdout)

@@ -31,11 +31,14 @@ from piezokit.design.weights import makeweight
 from piezokit.hysteresis import simulate_mpi
 from piezokit.ident.frequency import estimate_frf, fit_rational
 from piezokit.ident.hysteresis import fit_mpi
-from piezokit.ident.linear import fit_armax, prbs
+from piezokit.ident.linear import prbs, select_armax
 
 #: Paper values used as cross-checks only.
 PAPER_RESONANCES_HZ = (2061.0, 3652.0, 6761.0)
 V_MID = 50.0
+#: ARMAX orders tried (na = nb; nc = 2): three lightly damped modes need na >= 6 and the
+#: high-pass, the delay and the noise colour take more; chosen on a held-out 30 % of the record.
+ARMAX_ORDERS = (6, 8, 10, 12)
 
 
 def _ramp_to(v0: float, v1: float, n: int) -> np.ndarray:
@@ -62,9 +65,12 @@ def identify_presliding(bench, *, amplitude: float = 1.5, order: int = 14) -> St
 
     The piezo is brought smoothly to mid-range (50 V) and a PRBS of ±``amplitude`` V, one bit
     per 25 kHz sample, is applied around it (small enough not to slip: the contact must stay in
-    presliding). ARMAX(na = nb = 6, nc = 2) models are fitted for input delays nk = 1..3 (the
-    best simulation fit wins); resonances are read from its poles (ln z / T) and, independently,
-    as the peaks of the H1 frequency-response estimate.
+    presliding). ARMAX(na = nb, nc = 2) models for na in :data:`ARMAX_ORDERS` and input delays
+    nk = 1, 2 are fitted by prediction-error minimization on the first 70 % of the record and
+    scored by simulation fit on the last 30 % (:func:`~piezokit.ident.linear.select_armax`, the
+    fewest parameters within 1 point of the best), then refitted on the whole record; the delay
+    is the effective one (leading B coefficients ≈ 0 count). Resonances are read from its poles
+    (ln z / T) and, independently, as the peaks of the H1 frequency-response estimate.
     """
     fs, dt = bench.sample_rate, bench.dt
     n_ramp, n_hold = 500, 250
@@ -79,13 +85,10 @@ def identify_presliding(bench, *, amplitude: float = 1.5, order: int = 14) -> St
     # response is hysteresis and presliding drift, which a linear model cannot explain
     bh, ah = butter(2, 300.0 / (fs / 2), "high")
     vf, xf = lfilter(bh, ah, vi), lfilter(bh, ah, xi)
-    fits = {nk: fit_armax(vf, xf, 6, 6, 2, nk=nk, dt=dt) for nk in (1, 2, 3)}
-    nk = max(fits, key=lambda q: fits[q].fit_percent)
-    fit = fits[nk]
-    zp = np.roots(fit.a)
-    sp = np.log(zp.astype(complex)) / dt
-    osc = sp[(sp.imag > 0) & (-sp.real / np.abs(sp) < 0.3)]
-    res_armax = np.sort(np.abs(osc) / (2 * np.pi))
+    sel = select_armax(vf, xf, [(n, n, 2) for n in ARMAX_ORDERS], nk=(1, 2), dt=dt, holdout=0.3)
+    fit = sel.model
+    nk = fit.effective_delay()
+    res_armax = fit.resonances_hz()
     frf = estimate_frf(vi, xi, fs, nperseg=2048)
     mag_db = 20 * np.log10(np.abs(frf.response))
     band = (frf.frequency > 800) & (frf.frequency < 10e3)
@@ -104,15 +107,16 @@ def identify_presliding(bench, *, amplitude: float = 1.5, order: int = 14) -> St
     for i, f0 in enumerate(PAPER_RESONANCES_HZ):
         near = res_armax[np.argmin(np.abs(res_armax - f0))] if res_armax.size else math.nan
         out.add(f"Fig 3b resonance {i + 1} (ARMAX poles)", near, f0, "Hz",
-                "nearest identified pole pair; the bench's first mode is the LuGre bristle mode, softened by "
-                "the bristle nonlinearity at PRBS amplitude")
+                "nearest identified pole pair; the bench's first mode is the LuGre bristle mode")
+    ch = sel.chosen
     out.add("ARMAX simulation fit on the PRBS record", fit.fit_percent, None, "%",
-            f"na = nb = 6, nc = 2, nk = {nk}, records high-passed at 300 Hz")
+            f"na = nb = {ch.na}, nc = {ch.nc}, nk = {ch.nk} chosen on a held-out 30 % "
+            f"(validation fit {ch.validation_fit:.1f} %), records high-passed at 300 Hz")
     for i, f0 in enumerate(PAPER_RESONANCES_HZ):
         near = rat.resonances_hz[np.argmin(np.abs(rat.resonances_hz - f0))] if rat.resonances_hz.size else math.nan
         out.add(f"Fig 3b resonance {i + 1} (rational fit of the FRF)", near, f0, "Hz", "design model")
     out.add("identified input delay", nk * dt * 1e6, None, "µs", "ARMAX nk × 40 µs (transport + ZOH)")
-    out.data.update(measurement=m, fit=fit, fits=fits, nk=nk, frf=frf, frf_peaks=res_frf,
+    out.data.update(measurement=m, fit=fit, selection=sel, nk=nk, frf=frf, frf_peaks=res_frf,
                     resonances=res_armax, g_c=g_c, rational=rat, dc_gain=dc, slice=k, prbs=vi, response=xi)
     return out
 
