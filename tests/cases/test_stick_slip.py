@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from piezokit import sim
-from piezokit.cases.stick_slip import reproduce
+from piezokit.cases.stick_slip import reproduce, stepping
 from piezokit.cases.stick_slip.plant import Bench, make_bench
-from piezokit.errors import DiagramError
+from piezokit.errors import DiagramError, ParameterError, SynthesisError
 
 
 @pytest.fixture(scope="module")
@@ -72,9 +72,50 @@ def test_stepping_reaches_1_mm(case):
     res = steps["stepping"].data["runs"][1000.0]
     x = res["x"].ravel()
     assert math.isfinite(q["Fig 20 f/u step 1 mm: response time (5 %)"].ours)
-    # shortfall (reported): the stepping mode alone settles within the presliding range (< 0.5 µm),
-    # not to the encoder resolution; the mixed controller does (next test)
-    assert abs(x[-1] - 1000.0) < 0.5
+    # the searched gains settle the 1 mm step within the tuning criterion (< 50 nm over the last
+    # 3 ms); the earlier 3 × 2 grid stopped at K_f = 2e4 Hz/µm and settled ~300 nm off
+    assert q["Fig 20 f/u step 1 mm: max |error| over the last 3 ms"].ours < 50.0
+    assert abs(x[-1] - 1000.0) < 0.05
+
+
+@pytest.mark.slow
+def test_gain_search_keeps_a_feasible_trial(case):
+    steps, q = case
+    tu = steps["stepping"].data["tuning"]
+    assert tu.best.feasible
+    assert tu.best.final_error == min(t.final_error for t in tu.trials if t.feasible)
+    stages = {t.stage for t in tu.trials}
+    assert stages == {"coarse", "refine"}
+    for t in tu.trials:   # every trial inside the derived box
+        assert tu.ku_range[0] * (1 - 1e-9) <= t.ku <= tu.ku_range[1] * (1 + 1e-9)
+        assert tu.kf_range[0] * (1 - 1e-9) <= t.kf <= tu.kf_range[1] * (1 + 1e-9)
+    # no gains can beat the bench's full stepping speed on 1 mm
+    assert (q["Fig 20 f/u step 1 mm: response time (5 %)"].ours
+            >= q["1 mm response-time bound from the stepping speed"].ours)
+
+
+def test_gain_ranges_follow_the_law_and_the_bench():
+    b = make_bench()
+    (ku_lo, ku_hi), (kf_lo, kf_hi) = stepping.gain_ranges(b, 0.025)
+    assert ku_lo == pytest.approx(0.2) and ku_hi == pytest.approx(20.0)   # 1/(20 a0) = 2 V/µm
+    assert kf_lo == pytest.approx(200.0) and kf_hi == pytest.approx(4e6)  # 20 kHz / 100 µm, / 5 nm
+    with pytest.raises(ParameterError, match="a0"):
+        stepping.gain_ranges(b, -1.0)
+
+
+@pytest.mark.slow
+def test_gain_search_raises_when_nothing_meets_the_criterion():
+    # a0 = 2.5 µm/V (100× the real slope) puts the K_u box at [0.002, 0.2] V/µm: amplitudes too
+    # small to step the last micrometres, so no trial settles within 50 nm
+    with pytest.raises(SynthesisError, match="tune_gains: no"):
+        stepping.tune_gains(make_bench(), 2.5, coarse=2, max_refine=0)
+
+
+@pytest.mark.slow
+def test_armax_finds_the_three_resonances(case):
+    _, q = case
+    for i, f0 in enumerate((2061.0, 3652.0, 6761.0)):
+        assert abs(q[f"Fig 3b resonance {i + 1} (ARMAX poles)"].ours - f0) / f0 < 0.05
 
 
 @pytest.mark.slow

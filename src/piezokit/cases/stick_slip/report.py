@@ -7,18 +7,24 @@ from pathlib import Path
 import numpy as np
 
 from piezokit.cases.results import pyplot, quantity_table, save_figure
-from piezokit.report.html import Figure, Report, write_html
+from piezokit.report.html import Figure, Report, Table, write_html
 
 READINGS = (
     ("Readings of the paper",
      "Garbled or unstated parts and the reading used: the PRBS amplitude and the ARMAX orders are not given "
-     "(±1.5 V around 50 V, na = nb = 6, nc = 2, nk by best fit; records high-passed at 300 Hz because the slow "
-     "part is hysteresis). The 50 Hz MPI sines are one-sided, v = A(1 − cos)/2 for A = 100 V and 50 V. a_m, a_M "
+     "(±1.5 V around 50 V; na = nb ∈ {6, 8, 10, 12}, nc = 2, nk ∈ {1, 2} chosen by simulation fit on a held-out "
+     "30 % of the record, the fewest parameters within 1 point of the best; records high-passed at 300 Hz because "
+     "the slow part is hysteresis). With na = nb = 6 fixed, one pole pair fell between the first two modes "
+     "(3130 Hz for both): the high-pass and the noise colour take poles too. The 50 Hz MPI sines are one-sided, v = A(1 − cos)/2 for A = 100 V and 50 V. a_m, a_M "
      "of Fig 6 are the 1st/99th percentiles of the local slope of the identified 100 V loop and a0 = (a_m + a_M)/2. "
      "T_r is the identified input delay (nk samples). The weights W1, W2, Wd of eq 1 are not printed: ours follow "
      "the §3.2 specs (see procedure.scanning_weights); Wt = W_I puts eq 7 into the synthesis. 'Response time' is "
      "read as the 5 % settling time. The f/u law is u = min(K_u|e|, 5 V), f = min(K_f|e|, 20 kHz), d = sign(e), "
-     "gains chosen by a trial grid on the 1 mm step as the paper does. m(t) decreases linearly (20 → 0.2 µm over "
+     "gains searched on the 1 mm step as the paper tunes them ('by trial and error' on 1 mm): a 5 × 5 log grid over "
+     "K_u ∈ [0.1, 10]/(20 a0) (20 a0 K_u = 1 makes one sawtooth stroke equal the error) and K_f ∈ [f_max/100 µm, "
+     "f_max/5 nm] (the error above which f saturates, from a tenth of the step to the encoder resolution), then "
+     "Nelder-Mead in log space; kept: the trial with final error < 50 nm and overshoot < 5 % of smallest final "
+     "error (the search raises an error when none qualifies; table below). m(t) decreases linearly (20 → 0.2 µm over "
      "4.05 s, not 'to less than 1 µm' over an unstated time, to keep the run short). Internal model: the offline "
      "loop K–G_nx is driven by ε_off = G_nx(v_step − v_K), i.e. the current position taken in the piezo frame; "
      "see mixed.py for the rejected first reading."),
@@ -27,18 +33,35 @@ READINGS = (
      "F_c = 1 N, F_s = 1.3 N), two structural modes (3652, 6761 Hz) on the measured position, 40 µs encoder delay, "
      "5 nm quantization, 2 µs plant step, 25 kHz board. The procedure only sees Bench.measure / Bench.run_loop."),
     ("Known shortfalls",
-     "Stepping speed: the LuGre contact trades presliding linearity against stepping efficiency (both set by F/m); "
-     "with a presliding range large enough for a linear PRBS identification, full-amplitude 20 kHz steps give "
-     "≈ 28 mm/s, so 1 mm takes ≈ 36 ms against 26.9 ms. Stepping alone does not settle to the encoder resolution: "
-     "below ≈ 0.4 µm of error the f/u sawtooth is too small to slip and only jitters the slider in presliding "
-     "(final errors of a few hundred nm, paper 'close to zero'; its stepping-only resolution is 25 nm). Because the "
-     "stepping tracking error before the switch is ≈ 0.35 µm, the switch transient (I) — measured as the peak "
-     "tracking error after the switch — is dominated by it and is well above 80 nm; the internal model makes it "
-     "smaller than a cold start, but not by much. The scanning loop is slower than the paper's (2.2 ms against "
-     "1.2 ms for 1 µm) with no overshoot: we kept W2 rolling K off before the structural modes, since with a flat W2 "
-     "the loop reached 1.5 kHz and overshot 40 % on the bench. Vibration (III) (switch back to stepping) is not "
-     "reproduced: the paper does not treat it either."),
+     "Stepping speed: the bench's full stepping speed (5 V, 20 kHz) is measured open loop and printed; 0.95 mm at "
+     "that speed bounds the 1 mm response time from below (about 35 ms against the paper's 26.9 ms), whatever the "
+     "gains. Response times of the shorter steps: at full speed the slider coasts on after its last slips (the "
+     "overshoot rows, ≈ 10 µm whatever the step); on 100 and 50 µm that is beyond the 5 % band, so the settling "
+     "time includes the way back. Lower K_f decelerates earlier and removes the coast, but on this bench a "
+     "sawtooth below a few kHz no longer slips (its return lasts 10 % of the period, slower than the bristle "
+     "mode), so the stage stalls ≈ 1 µm short: the search's 1 mm criterion rejects those gains. Final errors: "
+     "with K_f high enough that f saturates down to ≈ 0.1 µm of error the stepping loop settles within tens of nm "
+     "(an earlier 3 × 2 grid stopped at K_f = 2·10⁴ Hz/µm and settled 300 nm off; that was the grid, not the "
+     "plant). Vibration (I) is measured as the peak tracking error after the switch, so it includes the stepping "
+     "loop's own tracking error just before the switch (printed beside it). The scanning loop is slower than "
+     "the paper's (≈ 2 ms against 1.2 ms for 1 µm) with no overshoot: we kept W2 rolling K off before the "
+     "structural modes, since with a flat W2 the loop reached 1.5 kHz and overshot 40 % on the bench. Vibration "
+     "(III) (switch back to stepping) is not reproduced: the paper does not treat it either."),
 )
+
+
+def search_table(stepping) -> Table:
+    """The f/u gain search of :func:`~piezokit.cases.stick_slip.stepping.tune_gains`, one row per trial."""
+    tu = stepping.data["tuning"]
+    rows = tuple((q.stage, f"{q.ku:.4g}", f"{q.kf:.4g}", f"{q.response_time * 1e3:.2f}", f"{q.overshoot:.2f}",
+                  f"{q.final_error * 1e3:.0f}", "yes" if q.feasible else "no",
+                  "← chosen" if (q.ku, q.kf) == (tu.ku, tu.kf) else "") for q in tu.trials)
+    return Table("f/u gain search on the 1 mm step",
+                 ("stage", "K_u (V/µm)", "K_f (Hz/µm)", "response time (ms)", "overshoot (µm)",
+                  "final error (nm)", "meets criterion", ""), rows,
+                 note=(f"box K_u ∈ [{tu.ku_range[0]:.3g}, {tu.ku_range[1]:.3g}] V/µm, K_f ∈ [{tu.kf_range[0]:.3g}, "
+                       f"{tu.kf_range[1]:.3g}] Hz/µm; criterion: final error (max |e| over the last 3 ms) < 50 nm, "
+                       "overshoot < 5 % of the step"))
 
 
 def fig_prbs(s, out: Path) -> str:
@@ -171,6 +194,6 @@ def write_report(steps: dict, quantities: list, out: Path, wall: float) -> Path:
     intro = (f"Seed 002 procedure run on the virtual stick-slip axis in {wall:.1f} s. Every identified model and "
              "controller below comes from bench measurements; the paper's values are shown for comparison only.")
     rep = Report(title="Seed 002 — stick-slip axis: mixed stepping/scanning control", intro=intro,
-                 tables=(quantity_table(quantities),),
+                 tables=(quantity_table(quantities), search_table(steps["stepping"])),
                  figures=tuple(figs), sections=READINGS)
     return write_html(rep, out / "report.html")

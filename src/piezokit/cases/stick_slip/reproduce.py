@@ -24,7 +24,7 @@ def run(*, duration: float = 4.5) -> tuple[dict, list]:
     s["hysteresis"] = procedure.identify_hysteresis(bench)
     s["design"] = procedure.design_scanning(bench, s["presliding"], s["hysteresis"])
     s["scanning"] = procedure.scanning_steps(bench, s["design"])
-    s["stepping"] = stepping.stepping_experiments(bench)
+    s["stepping"] = stepping.stepping_experiments(bench, s["hysteresis"].data["a0"])
     s["mixed"] = mixed.mixed_experiments(bench, s["design"], s["hysteresis"], s["stepping"], duration=duration)
     return s, [q for st in s.values() for q in st.quantities]
 

@@ -10,19 +10,25 @@ is a static map built from engine blocks: |e| = Switch(e > 0; e, −e), then gai
 saturations; d = Switch(e > 0; +1, −1). The generator clips amplitude and frequency itself.
 
 The paper sets K_u, K_f "by trial and error" on a 1 mm reference; :func:`tune_gains` does the
-same on the bench (a small grid, 1 mm step, keep the fastest response without overshoot and
-with the smallest final error), and the gains are then kept for every reference.
+same on the bench as a search: a log-spaced coarse grid over a box derived from the law and the
+bench limits (:func:`gain_ranges`), then a bounded Nelder-Mead refinement; it keeps the feasible
+trial (final error < 50 nm, overshoot < 5 %) of smallest final error and raises
+:class:`~piezokit.errors.SynthesisError` when no trial is feasible. The gains are then kept for
+every reference.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+import scipy.optimize as so
 
 from piezokit import sim
 from piezokit.cases.results import StepResult
 from piezokit.cases.stick_slip.procedure import _response_time
+from piezokit.errors import ParameterError, SynthesisError
 
 #: Paper response times for X (§4.2.2), ms.
 PAPER_X_MS = {1000.0: 26.9, 100.0: 3.8, 50.0: 2.5, 5.0: 2.4}
@@ -90,25 +96,184 @@ def _score(res, step_um):
     return tr, over, final
 
 
-def tune_gains(bench, ku_grid=(1.0, 3.0, 10.0), kf_grid=(2e3, 20e3)):
-    """Trial-and-error gains on the 1 mm reference (§4.2.2): the fastest 5 % response time
-    among the settings that neither overshoot by more than 5 % of the step nor keep a final error
-    above 50 nm; K_u in V/µm, K_f in Hz/µm."""
-    trials = []
-    for ku in ku_grid:
-        for kf in kf_grid:
-            res = step_run(bench, 1000.0, ku, kf)
-            tr, over, final = _score(res, 1000.0)
-            ok = math.isfinite(tr) and over < 50.0 and final < 0.05
-            trials.append((ku, kf, tr, over, final, ok))
-    good = [q for q in trials if q[5]] or [q for q in trials if math.isfinite(q[2])] or trials
-    best = min(good, key=lambda q: (q[2] if math.isfinite(q[2]) else 1e9, q[4]))
-    return best[0], best[1], trials
+#: Tuning criterion on the 1 mm step (§4.2.2, "a good compromise between the positioning precision
+#: and the vibration damping"): max |error| over the last 3 ms (µm) and overshoot (share of the step).
+FINAL_ERROR_LIMIT = 0.05
+OVERSHOOT_LIMIT = 0.05
+TUNING_STEP = 1000.0
 
 
-def stepping_experiments(bench) -> StepResult:
-    """Gains by trial on 1 mm, then steps of 1 mm, 100 µm, 50 µm and 5 µm (Fig 20)."""
-    ku, kf, trials = tune_gains(bench)
+@dataclass(frozen=True)
+class GainTrial:
+    """One closed-loop 1 mm trial of the gain search.
+
+    Attributes
+    ----------
+    ku : float
+        Amplitude gain, V/µm.
+    kf : float
+        Frequency gain, Hz/µm.
+    response_time : float
+        5 % response time, s (nan: never settled).
+    overshoot : float
+        Overshoot beyond the reference, µm.
+    final_error : float
+        Max |x_s − x_r| over the last 3 ms, µm.
+    stage : str
+        "coarse" (log grid) or "refine" (Nelder-Mead).
+    """
+
+    ku: float
+    kf: float
+    response_time: float
+    overshoot: float
+    final_error: float
+    stage: str
+
+    @property
+    def feasible(self) -> bool:
+        """Settled, overshoot < 5 % of the step and final error < 50 nm."""
+        return (math.isfinite(self.response_time) and self.overshoot < OVERSHOOT_LIMIT * TUNING_STEP
+                and self.final_error < FINAL_ERROR_LIMIT)
+
+    @property
+    def cost(self) -> float:
+        """Final error (µm) plus penalties for overshoot beyond 5 % and for not settling."""
+        pen = 10.0 * max(0.0, self.overshoot / TUNING_STEP - OVERSHOOT_LIMIT)
+        return self.final_error + pen + (0.0 if math.isfinite(self.response_time) else 10.0)
+
+
+@dataclass(frozen=True)
+class GainTuning:
+    """Result of :func:`tune_gains`.
+
+    Attributes
+    ----------
+    ku, kf : float
+        Chosen gains (V/µm, Hz/µm): the feasible trial of smallest final error.
+    ku_range, kf_range : (float, float)
+        Search box (see :func:`gain_ranges`).
+    trials : tuple of GainTrial
+        Every trial, in the order run.
+    """
+
+    ku: float
+    kf: float
+    ku_range: tuple
+    kf_range: tuple
+    trials: tuple
+
+    @property
+    def best(self) -> GainTrial:
+        """The chosen trial."""
+        return next(q for q in self.trials if q.ku == self.ku and q.kf == self.kf)
+
+
+def gain_ranges(bench, a0: float) -> tuple[tuple, tuple]:
+    """Search box of (K_u, K_f) from the paper's f/u law and the bench limits.
+
+    * K_u: one sawtooth period moves the piezo tip by about a0 · G_amp · K_u |e| (a0 the mean
+      slope of Fig 6, G_amp = 20 the amplifier), so K_u* = 1 / (G_amp a0) makes one step equal
+      the error (dead-beat per period). The box is one decade either side of K_u*.
+    * K_f: the frequency saturates at f_max = 20 kHz for |e| > f_max / K_f. That error ranges
+      from the encoder resolution (K_f = f_max / 5 nm: f is saturated for every measurable
+      error, a larger K_f changes nothing) to a tenth of the 1 mm tuning step (K_f = f_max /
+      100 µm: below it the stage would not run at full speed over most of the travel).
+    """
+    a0 = float(a0)
+    if not (math.isfinite(a0) and a0 > 0):
+        raise ParameterError(f"a0: expected a positive mean slope in µm/V, got {a0}")
+    ku0 = 1.0 / (bench.amplifier_gain * a0)
+    f_max = bench.sawtooth_max_frequency
+    return (ku0 / 10.0, ku0 * 10.0), (f_max / (0.1 * TUNING_STEP), f_max / bench.resolution)
+
+
+def tune_gains(bench, a0: float, *, coarse: int = 5, max_refine: int = 24) -> GainTuning:
+    """Gains on the 1 mm reference (§4.2.2: the paper tunes "by trial and error" on 1 mm, then
+    keeps the gains for every reference): a search over :func:`gain_ranges`.
+
+    1. Coarse: ``coarse`` × ``coarse`` log-spaced (K_u, K_f) over the box.
+    2. Refine: Nelder-Mead in (log K_u, log K_f) within the box, from the coarse trial of lowest
+       :attr:`GainTrial.cost`, at most ``max_refine`` more trials. Deterministic (no random
+       source: the bench is deterministic).
+
+    The chosen gains are the feasible trial (:attr:`GainTrial.feasible`) of smallest final
+    error, ties broken by the response time.
+
+    Raises
+    ------
+    SynthesisError
+        If no trial meets the criterion (final error < 50 nm, overshoot < 5 %, settled).
+    """
+    ku_range, kf_range = gain_ranges(bench, a0)
+    lo = np.log10([ku_range[0], kf_range[0]])
+    hi = np.log10([ku_range[1], kf_range[1]])
+    trials: list[GainTrial] = []
+    cache: dict = {}
+
+    def trial(p, stage):
+        p = np.clip(p, lo, hi)
+        key = tuple(np.round(p, 6))
+        if key not in cache:
+            ku, kf = 10.0 ** p
+            tr, over, final = _score(step_run(bench, TUNING_STEP, ku, kf), TUNING_STEP)
+            cache[key] = GainTrial(float(ku), float(kf), tr, over, final, stage)
+            trials.append(cache[key])
+        return cache[key].cost
+
+    for lku in np.linspace(lo[0], hi[0], coarse):
+        for lkf in np.linspace(lo[1], hi[1], coarse):
+            trial(np.array([lku, lkf]), "coarse")
+    start = min(trials, key=lambda q: (q.cost, _rt(q)))
+    x0 = np.log10([start.ku, start.kf])
+    step = (hi - lo) / (2 * (coarse - 1))
+    sign = np.where(x0 + step <= hi, 1.0, -1.0)   # initial simplex inside the box
+    simplex = np.array([x0, x0 + [sign[0] * step[0], 0.0], x0 + [0.0, sign[1] * step[1]]])
+    if max_refine > 0:
+        so.minimize(lambda p: trial(p, "refine"), x0, method="Nelder-Mead", bounds=list(zip(lo, hi)),
+                    options={"initial_simplex": simplex, "maxfev": max_refine, "xatol": 0.02, "fatol": 0.005})
+    good = [q for q in trials if q.feasible]
+    if not good:
+        b = min(trials, key=lambda q: q.cost)
+        raise SynthesisError(
+            f"tune_gains: no (K_u, K_f) in [{ku_range[0]:.3g}, {ku_range[1]:.3g}] V/µm × [{kf_range[0]:.3g}, "
+            f"{kf_range[1]:.3g}] Hz/µm meets final error < {FINAL_ERROR_LIMIT * 1e3:g} nm with overshoot "
+            f"< {OVERSHOOT_LIMIT:.0%} on 1 mm after {len(trials)} trials (best {b.final_error * 1e3:.0f} nm "
+            f"at K_u = {b.ku:.3g}, K_f = {b.kf:.3g})")
+    best = min(good, key=lambda q: (q.final_error, _rt(q)))
+    return GainTuning(best.ku, best.kf, ku_range, kf_range, tuple(trials))
+
+
+def _rt(q: GainTrial) -> float:
+    return q.response_time if math.isfinite(q.response_time) else math.inf
+
+
+def full_speed(bench, duration: float = 0.012) -> float:
+    """Open-loop stepping velocity (µm/s) at the generator's limits (5 V, 20 kHz, forward),
+    fitted over the second half of ``duration``: the fastest any f/u gains can move the axis."""
+    def attach(w):
+        a, c = w.add, w.connect
+        saw = a(sim.Sawtooth("full_saw", ramp=bench.sawtooth_ramp, max_amplitude=bench.sawtooth_max_amplitude,
+                             max_frequency=bench.sawtooth_max_frequency))
+        for k, val in enumerate((bench.sawtooth_max_amplitude, bench.sawtooth_max_frequency, 1.0)):
+            src = a(sim.Source(val, f"full_in{k}"))
+            c(src.output, saw.inputs[k])
+        amp = a(sim.Gain(bench.amplifier_gain, "full_amp", unit="V"))
+        c(saw.output, amp.input)
+        c(amp.output, w.actuator)
+
+    res = bench.run_loop(attach, duration)
+    t, x = res.time, res["x"].ravel()
+    k = t > duration / 2
+    return float(np.polyfit(t[k], x[k], 1)[0])
+
+
+def stepping_experiments(bench, a0: float) -> StepResult:
+    """Gains searched on 1 mm (:func:`tune_gains`), then steps of 1 mm, 100 µm, 50 µm and 5 µm
+    (Fig 20); ``a0`` is the mean slope of Fig 6 (µm/V), which sets the K_u range."""
+    tuning = tune_gains(bench, a0)
+    ku, kf = tuning.ku, tuning.kf
+    v_max = full_speed(bench)
     out = StepResult()
     runs = {}
     for step in (1000.0, 100.0, 50.0, 5.0):
@@ -120,7 +285,17 @@ def stepping_experiments(bench) -> StepResult:
                 "X axis; Y 40.7/4.7/2.8/2.7 ms, Z 27.7/3.4/1.9/1.1 ms in the paper")
         out.add(f"Fig 20 f/u step {lab}: max |error| over the last 3 ms", final * 1e3, None, "nm",
                 "paper: 'static errors are close to zero'")
-    out.add("f/u amplitude gain K_u (by trial on 1 mm)", ku, None, "V/µm", "not printed")
-    out.add("f/u frequency gain K_f (by trial on 1 mm)", kf, None, "Hz/µm", "not printed")
-    out.data.update(ku=ku, kf=kf, trials=trials, runs=runs)
+        out.add(f"Fig 20 f/u step {lab}: overshoot", over, None, "µm",
+                "the slider coasts on after the last slips; beyond 5 % of the step it sets the response time")
+    out.add("f/u amplitude gain K_u (by trial on 1 mm)", ku, None, "V/µm",
+            f"search over [{tuning.ku_range[0]:.3g}, {tuning.ku_range[1]:.3g}]; not printed in the paper")
+    out.add("f/u frequency gain K_f (by trial on 1 mm)", kf, None, "Hz/µm",
+            f"search over [{tuning.kf_range[0]:.3g}, {tuning.kf_range[1]:.3g}]; not printed in the paper")
+    out.add("f/u gain search: trials meeting the 1 mm criterion", sum(q.feasible for q in tuning.trials), None, "",
+            f"of {len(tuning.trials)}; final error < 50 nm and overshoot < 5 % (see the report's search table)")
+    out.add("open-loop stepping speed at 5 V, 20 kHz", v_max * 1e-3, None, "mm/s",
+            "the generator's limit; 0.95 mm / this speed bounds the 1 mm response time from below")
+    out.add("1 mm response-time bound from the stepping speed", 0.95 / (v_max * 1e-3) * 1e3, 26.9, "ms",
+            "0.95 mm / full speed: no gains can do better on this bench")
+    out.data.update(ku=ku, kf=kf, tuning=tuning, trials=tuning.trials, runs=runs, full_speed=v_max)
     return out
