@@ -131,6 +131,17 @@ def test_internal_model_switch_has_smaller_transient(case):
     _, q = case
     assert (q["Fig 25 vibration (I) at the switch, with internal model"].ours
             < q["vibration (I) without internal model (K starts cold)"].ours)
+    # what the switch itself adds beyond the stepping error it inherits: below the paper's 80 nm
+    # with the internal model, and less than a cold start adds
+    added = q["vibration (I) added by the switch, with internal model"].ours
+    assert added < 80.0
+    assert added < q["vibration (I) added by the switch, K starts cold"].ours
+
+
+@pytest.mark.slow
+def test_stepping_only_resolution_within_twice_the_paper(case):
+    _, q = case
+    assert q["Fig 26 resolution stepping only (RMS error, same window)"].ours <= 2 * 25.0
 
 
 @pytest.mark.slow

@@ -113,6 +113,9 @@ def switch_metrics(res, window: float = 0.02) -> dict:
 
     * ``t_switch``: first sample with m(t) < 1.2 µm;
     * ``transient``: peak |x_s − x_r| within ``window`` after the switch (vibration (I));
+    * ``inherited``: peak |x_s − x_r| over the 2 ms before the switch (the stepping loop's
+      error that the scanning loop takes over);
+    * ``added``: ``transient`` − ``inherited``, what the switch itself adds (≤ 0: nothing);
     * ``rms_after``: RMS |x_s − x_r| from 0.1 s after the switch to the end (positioning
       resolution while m(t) < 1.2 µm).
     """
@@ -121,12 +124,14 @@ def switch_metrics(res, window: float = 0.02) -> dict:
     e = x - xr
     below = np.flatnonzero(m < SWITCH_LEVEL)
     if below.size == 0:
-        return {"t_switch": math.nan, "transient": math.nan, "rms_after": math.nan, "before": math.nan}
+        return {k: math.nan for k in ("t_switch", "transient", "rms_after", "before", "inherited", "added")}
     ts = t[below[0]]
     k = (t >= ts) & (t < ts + window)
     kb = (t >= ts - 0.1) & (t < ts)
+    ki = (t >= ts - 0.002) & (t < ts)
     ka = t >= ts + 0.1
-    return {"t_switch": float(ts), "transient": float(np.abs(e[k]).max()),
+    transient, inherited = float(np.abs(e[k]).max()), float(np.abs(e[ki]).max())
+    return {"t_switch": float(ts), "transient": transient, "inherited": inherited, "added": transient - inherited,
             "before": float(np.abs(e[kb]).max()), "rms_after": float(np.sqrt(np.mean(e[ka] ** 2)))}
 
 
@@ -149,6 +154,10 @@ def mixed_experiments(bench, design: StepResult, hyst: StepResult, stepping: Ste
             "same measure; what the bumpless mechanism buys")
     out.add("tracking error just before the switch (stepping)", im["before"] * 1e3, None, "nm",
             "peak |x_s − x_r| over the last 100 ms of stepping")
+    out.add("vibration (I) added by the switch, with internal model", im["added"] * 1e3, None, "nm",
+            f"peak after − peak |x_s − x_r| over the 2 ms before ({im['inherited'] * 1e3:.0f} nm, inherited from "
+            "the stepping loop); ≤ 0: the switch adds nothing")
+    out.add("vibration (I) added by the switch, K starts cold", cold["added"] * 1e3, None, "nm", "same measure")
     out.add("Fig 26 resolution with scanning (mixed, RMS error after switch)", im["rms_after"] * 1e3, 5.0, "nm",
             "RMS |x_s − x_r| from 0.1 s after the switch; paper: 'reaches the sensor resolution'")
     out.add("Fig 26 resolution without internal model (RMS error after switch)", cold["rms_after"] * 1e3, None,

@@ -85,8 +85,8 @@ def identify_presliding(bench, *, amplitude: float = 1.5, order: int = 14) -> St
     # response is hysteresis and presliding drift, which a linear model cannot explain
     bh, ah = butter(2, 300.0 / (fs / 2), "high")
     vf, xf = lfilter(bh, ah, vi), lfilter(bh, ah, xi)
-    sel = select_armax(vf, xf, [(n, n, 2) for n in ARMAX_ORDERS], nk=(1, 2), dt=dt, holdout=0.3)
-    fit = sel.model
+    selection = select_armax(vf, xf, [(n, n, 2) for n in ARMAX_ORDERS], nk=(1, 2), dt=dt, holdout=0.3)
+    fit = selection.model
     nk = fit.effective_delay()
     res_armax = fit.resonances_hz()
     frf = estimate_frf(vi, xi, fs, nperseg=2048)
@@ -108,7 +108,7 @@ def identify_presliding(bench, *, amplitude: float = 1.5, order: int = 14) -> St
         near = res_armax[np.argmin(np.abs(res_armax - f0))] if res_armax.size else math.nan
         out.add(f"Fig 3b resonance {i + 1} (ARMAX poles)", near, f0, "Hz",
                 "nearest identified pole pair; the bench's first mode is the LuGre bristle mode")
-    ch = sel.chosen
+    ch = selection.chosen
     out.add("ARMAX simulation fit on the PRBS record", fit.fit_percent, None, "%",
             f"na = nb = {ch.na}, nc = {ch.nc}, nk = {ch.nk} chosen on a held-out 30 % "
             f"(validation fit {ch.validation_fit:.1f} %), records high-passed at 300 Hz")
@@ -116,7 +116,7 @@ def identify_presliding(bench, *, amplitude: float = 1.5, order: int = 14) -> St
         near = rat.resonances_hz[np.argmin(np.abs(rat.resonances_hz - f0))] if rat.resonances_hz.size else math.nan
         out.add(f"Fig 3b resonance {i + 1} (rational fit of the FRF)", near, f0, "Hz", "design model")
     out.add("identified input delay", nk * dt * 1e6, None, "µs", "ARMAX nk × 40 µs (transport + ZOH)")
-    out.data.update(measurement=m, fit=fit, selection=sel, nk=nk, frf=frf, frf_peaks=res_frf,
+    out.data.update(measurement=m, fit=fit, selection=selection, nk=nk, frf=frf, frf_peaks=res_frf,
                     resonances=res_armax, g_c=g_c, rational=rat, dc_gain=dc, slice=k, prbs=vi, response=xi)
     return out
 

@@ -179,6 +179,23 @@ def gain_ranges(bench, a0: float) -> tuple[tuple, tuple]:
       from the encoder resolution (K_f = f_max / 5 nm: f is saturated for every measurable
       error, a larger K_f changes nothing) to a tenth of the 1 mm tuning step (K_f = f_max /
       100 µm: below it the stage would not run at full speed over most of the travel).
+
+    Parameters
+    ----------
+    bench : Bench
+        Supplies the amplifier gain, the generator's maximum frequency and the encoder resolution.
+    a0 : float
+        Mean slope of the identified hysteresis loop, µm/V (> 0).
+
+    Returns
+    -------
+    ku_range, kf_range : (float, float)
+        V/µm and Hz/µm.
+
+    Raises
+    ------
+    ParameterError
+        If ``a0`` is not a positive finite number.
     """
     a0 = float(a0)
     if not (math.isfinite(a0) and a0 > 0):
@@ -199,6 +216,21 @@ def tune_gains(bench, a0: float, *, coarse: int = 5, max_refine: int = 24) -> Ga
 
     The chosen gains are the feasible trial (:attr:`GainTrial.feasible`) of smallest final
     error, ties broken by the response time.
+
+    Parameters
+    ----------
+    bench : Bench
+        The axis to run the 1 mm trials on.
+    a0 : float
+        Mean slope of Fig 6, µm/V (sets the K_u box).
+    coarse : int
+        Grid points per gain of the coarse stage.
+    max_refine : int
+        Most trials of the Nelder-Mead stage (0: coarse only).
+
+    Returns
+    -------
+    GainTuning
 
     Raises
     ------
@@ -250,7 +282,15 @@ def _rt(q: GainTrial) -> float:
 
 def full_speed(bench, duration: float = 0.012) -> float:
     """Open-loop stepping velocity (µm/s) at the generator's limits (5 V, 20 kHz, forward),
-    fitted over the second half of ``duration``: the fastest any f/u gains can move the axis."""
+    fitted over the second half of ``duration``: the fastest any f/u gains can move the axis.
+
+    Parameters
+    ----------
+    bench : Bench
+        The axis.
+    duration : float
+        Run length, s.
+    """
     def attach(w):
         a, c = w.add, w.connect
         saw = a(sim.Sawtooth("full_saw", ramp=bench.sawtooth_ramp, max_amplitude=bench.sawtooth_max_amplitude,
@@ -270,7 +310,15 @@ def full_speed(bench, duration: float = 0.012) -> float:
 
 def stepping_experiments(bench, a0: float) -> StepResult:
     """Gains searched on 1 mm (:func:`tune_gains`), then steps of 1 mm, 100 µm, 50 µm and 5 µm
-    (Fig 20); ``a0`` is the mean slope of Fig 6 (µm/V), which sets the K_u range."""
+    (Fig 20).
+
+    Parameters
+    ----------
+    bench : Bench
+        The axis.
+    a0 : float
+        Mean slope of Fig 6, µm/V, which sets the K_u range.
+    """
     tuning = tune_gains(bench, a0)
     ku, kf = tuning.ku, tuning.kf
     v_max = full_speed(bench)
