@@ -162,3 +162,16 @@ def test_json_has_every_quantity(tmp_path, case):
         d = v.to_dict()
         assert set(d) == {"name", "ours", "paper", "unit", "note"}
         json.dumps(d)
+
+
+@pytest.mark.slow
+def test_short_step_response_times_are_set_by_the_coast(case):
+    _, q = case
+    # 100 and 50 µm: the travel into the 5 % band is within 30 % of the paper's response time;
+    # the rest of ours is the way back from an overshoot wider than the band (reported shortfall)
+    for lab, step, paper in (("100 µm", 100.0, 3.8), ("50 µm", 50.0, 2.5)):
+        first = q[f"Fig 20 f/u step {lab}: first entry into the 5 % band"].ours
+        assert abs(first - paper) / paper < 0.3
+        assert q[f"Fig 20 f/u step {lab}: overshoot"].ours > 0.05 * step
+        assert q[f"Fig 20 f/u step {lab}: response time (5 %)"].ours > first
+    assert abs(q["Fig 20 f/u step 5 µm: response time (5 %)"].ours - 2.4) / 2.4 < 0.3

@@ -335,6 +335,11 @@ def stepping_experiments(bench, a0: float) -> StepResult:
                 "paper: 'static errors are close to zero'")
         out.add(f"Fig 20 f/u step {lab}: overshoot", over, None, "µm",
                 "the slider coasts on after the last slips; beyond 5 % of the step it sets the response time")
+        t, x = res.time, res["x"].ravel()
+        inside = np.flatnonzero((t >= 1e-3) & (np.abs(x - step) <= 0.05 * step))
+        first = float(t[inside[0]] - 1e-3) if inside.size else math.nan
+        out.add(f"Fig 20 f/u step {lab}: first entry into the 5 % band", first * 1e3, None, "ms",
+                "the travel alone; response time − this = the way back from the overshoot")
     out.add("f/u amplitude gain K_u (by trial on 1 mm)", ku, None, "V/µm",
             f"search over [{tuning.ku_range[0]:.3g}, {tuning.ku_range[1]:.3g}]; not printed in the paper")
     out.add("f/u frequency gain K_f (by trial on 1 mm)", kf, None, "Hz/µm",
