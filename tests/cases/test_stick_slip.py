@@ -7,9 +7,9 @@ import pytest
 
 from piezokit import sim
 from piezokit.cases.results import KINDS, ROW_KEYS
-from piezokit.cases.stick_slip import reproduce
+from piezokit.cases.stick_slip import reproduce, stepping
 from piezokit.cases.stick_slip.plant import Bench, make_bench
-from piezokit.errors import DiagramError
+from piezokit.errors import DiagramError, ParameterError, SynthesisError
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +73,50 @@ def test_stepping_reaches_1_mm(case):
     res = steps["stepping"].data["runs"][1000.0]
     x = res["x"].ravel()
     assert math.isfinite(q["Fig 20 f/u step 1 mm: response time (5 %)"].ours)
-    # shortfall (reported): the stepping mode alone settles within the presliding range (< 0.5 µm),
-    # not to the encoder resolution; the mixed controller does (next test)
-    assert abs(x[-1] - 1000.0) < 0.5
+    # the searched gains settle the 1 mm step within the tuning criterion (< 50 nm over the last
+    # 3 ms); the earlier 3 × 2 grid stopped at K_f = 2e4 Hz/µm and settled ~300 nm off
+    assert q["Fig 20 f/u step 1 mm: max |error| over the last 3 ms"].ours < 50.0
+    assert abs(x[-1] - 1000.0) < 0.05
+
+
+@pytest.mark.slow
+def test_gain_search_keeps_a_feasible_trial(case):
+    steps, q = case
+    tu = steps["stepping"].data["tuning"]
+    assert tu.best.feasible
+    assert tu.best.final_error == min(t.final_error for t in tu.trials if t.feasible)
+    stages = {t.stage for t in tu.trials}
+    assert stages == {"coarse", "refine"}
+    for t in tu.trials:   # every trial inside the derived box
+        assert tu.ku_range[0] * (1 - 1e-9) <= t.ku <= tu.ku_range[1] * (1 + 1e-9)
+        assert tu.kf_range[0] * (1 - 1e-9) <= t.kf <= tu.kf_range[1] * (1 + 1e-9)
+    # no gains can beat the bench's full stepping speed on 1 mm
+    assert (q["Fig 20 f/u step 1 mm: response time (5 %)"].ours
+            >= q["1 mm response-time bound from the stepping speed"].ours)
+
+
+def test_gain_ranges_follow_the_law_and_the_bench():
+    b = make_bench()
+    (ku_lo, ku_hi), (kf_lo, kf_hi) = stepping.gain_ranges(b, 0.025)
+    assert ku_lo == pytest.approx(0.2) and ku_hi == pytest.approx(20.0)   # 1/(20 a0) = 2 V/µm
+    assert kf_lo == pytest.approx(200.0) and kf_hi == pytest.approx(4e6)  # 20 kHz / 100 µm, / 5 nm
+    with pytest.raises(ParameterError, match="a0"):
+        stepping.gain_ranges(b, -1.0)
+
+
+@pytest.mark.slow
+def test_gain_search_raises_when_nothing_meets_the_criterion():
+    # a0 = 2.5 µm/V (100× the real slope) puts the K_u box at [0.002, 0.2] V/µm: amplitudes too
+    # small to step the last micrometres, so no trial settles within 50 nm
+    with pytest.raises(SynthesisError, match="tune_gains: no"):
+        stepping.tune_gains(make_bench(), 2.5, coarse=2, max_refine=0)
+
+
+@pytest.mark.slow
+def test_armax_finds_the_three_resonances(case):
+    _, q = case
+    for i, f0 in enumerate((2061.0, 3652.0, 6761.0)):
+        assert abs(q[f"Fig 3b resonance {i + 1} (ARMAX poles)"].ours - f0) / f0 < 0.05
 
 
 @pytest.mark.slow
@@ -91,6 +132,17 @@ def test_internal_model_switch_has_smaller_transient(case):
     _, q = case
     assert (q["Fig 25 vibration (I) at the switch, with internal model"].ours
             < q["vibration (I) without internal model (K starts cold)"].ours)
+    # what the switch itself adds beyond the stepping error it inherits: below the paper's 80 nm
+    # with the internal model, and less than a cold start adds
+    added = q["vibration (I) added by the switch, with internal model"].ours
+    assert added < 80.0
+    assert added < q["vibration (I) added by the switch, K starts cold"].ours
+
+
+@pytest.mark.slow
+def test_stepping_only_resolution_within_twice_the_paper(case):
+    _, q = case
+    assert q["Fig 26 resolution stepping only (RMS error, same window)"].ours <= 2 * 25.0
 
 
 @pytest.mark.slow
@@ -113,3 +165,16 @@ def test_json_has_every_quantity(tmp_path, case):
         json.dumps(d)
     assert q["Fig 3b resonance 1 (ARMAX poles)"].kind == "calibrated"
     assert q["Fig 20 f/u step 1 mm: response time (5 %)"].kind == "predicted"
+
+
+@pytest.mark.slow
+def test_short_step_response_times_are_set_by_the_coast(case):
+    _, q = case
+    # 100 and 50 µm: the travel into the 5 % band is within 30 % of the paper's response time;
+    # the rest of ours is the way back from an overshoot wider than the band (reported shortfall)
+    for lab, step, paper in (("100 µm", 100.0, 3.8), ("50 µm", 50.0, 2.5)):
+        first = q[f"Fig 20 f/u step {lab}: first entry into the 5 % band"].ours
+        assert abs(first - paper) / paper < 0.3
+        assert q[f"Fig 20 f/u step {lab}: overshoot"].ours > 0.05 * step
+        assert q[f"Fig 20 f/u step {lab}: response time (5 %)"].ours > first
+    assert abs(q["Fig 20 f/u step 5 µm: response time (5 %)"].ours - 2.4) / 2.4 < 0.3
