@@ -77,13 +77,14 @@ def _synth(prob: HinfProblem) -> HinfDesign:
 
 
 @lru_cache(maxsize=4)
-def designs(coupling: str = "high_pass", frequency_unit: str = "Hz") -> StmDesigns:
+def designs(coupling: str = "eq5", frequency_unit: str = "Hz") -> StmDesigns:
     """Synthesize the SISO x, y, z and MIMO controllers (≈ 3 s; cached per process).
 
     Parameters
     ----------
-    coupling : {"high_pass", "eq5"}
-        Cross-coupling reading used in the MIMO plant (eq 24).
+    coupling : {"eq5", "high_pass"}
+        Cross-coupling reading used in the MIMO plant (eq 24): the printed eq 5–8 (default)
+        or the text's high-pass.
     frequency_unit : {"Hz", "rad/s"}
         Reading of Table 1 and the weight bandwidths.
     """
@@ -92,7 +93,7 @@ def designs(coupling: str = "high_pass", frequency_unit: str = "Hz") -> StmDesig
     return StmDesigns(siso=siso, mimo=mimo, coupling=coupling, frequency_unit=frequency_unit)
 
 
-def loop_plant(coupling: str = "high_pass", frequency_unit: str = "Hz") -> control.StateSpace:
+def loop_plant(coupling: str = "eq5", frequency_unit: str = "Hz") -> control.StateSpace:
     """The design's linear 3×3 plant [u_x, u_y, u_z] → [v_x, v_y, v_z] (eq 24's P22 with the sign
     of the errors removed), in volts, for comparisons with the linearized simulation."""
     prob = stm_mimo_problem(frequency_unit=frequency_unit, coupling=coupling)

@@ -12,11 +12,11 @@ Loop simulated by :mod:`piezokit.sim` (SI units: m, A, V, s)::
 * Table 1 frequencies are read as **Hz** (ω = 2π·value): "4 kHz", "630 Hz" are printed with
   those units, and the rad/s reading would put the x/y piezo resonance at 100 Hz, below the
   10 Hz raster's fifth harmonic; ``frequency_unit="rad/s"`` is kept for comparison.
-* Cross-couplings (eq 5–8): the text calls them "the commonly used high-pass filter" with
-  ω_cc "the scanning speed", but the printed output equation ``z = G ω x + G u`` gives
-  G (s + 2ω)/(s + ω), a lead-lag with DC gain 2 G_cc. ``coupling="high_pass"`` (default)
-  uses G s/(s + ω) (:func:`piezokit.dynamics.high_pass`), ``"eq5"`` the literal printed form
-  (:func:`piezokit.dynamics.coupling_eq5`, also what the eq 15 rows x_5, x_10, x_18 expand),
+* Cross-couplings (eq 5–8): the printed output equation ``z = G ω x + G u`` — which is also
+  what the eq 15 rows x_5, x_10, x_18 expand, i.e. what the paper simulated — gives
+  G (s + 2ω)/(s + ω), a lead-lag with DC gain 2 G_cc. ``coupling="eq5"`` (default) uses that
+  printed form (:func:`piezokit.dynamics.coupling_eq5`); ``"high_pass"`` the text's "commonly
+  used high-pass filter" G s/(s + ω) (:func:`piezokit.dynamics.high_pass`), kept as a variant;
   ``"none"`` removes them (case I).
 * Eq 11 ``d = d_0 + z_S + z_zx + z_zy − z_zp``: a positive z piezo displacement moves the tip
   towards the sample (this is also the sign of the x_16 term of the eq 15 x_18 row, so eq 11
@@ -25,15 +25,32 @@ Loop simulated by :mod:`piezokit.sim` (SI units: m, A, V, s)::
   not printed; we fix the operating gap d_p (0.5 nm, inside the 0.1–1 nm tunneling region
   of §I) and i_0 = i_p e^{k d_p}, so that i_t(d_p) = i_p = 0.5 nA. The exponential is
   shift-invariant: d_p changes nothing but the distance to the 1 nm cut-off.
-* Eq 16–17 feedforward ``u = (x_h + u_b)/G_h``: x_h is the Bouc-Wen state driven by the piezo
-  voltage, i.e. the amplifier output v = G_v u. Taken literally (u, the amplifier *input*, on
-  the left) the compensator cancels the hysteresis only for a unit-gain amplifier; with
-  G_v = 15 it adds 14 x_h. The physically consistent reading (``compensator="amplifier"``,
-  default) writes eq 16 at the amplifier output: v_c = (x̂_h + G_v u_b)/G_h, u = v_c/G_v, x̂_h
-  the compensator's own Bouc-Wen model driven by v_c (:class:`BoucWenCompensator`), so that
-  v_p = G_v u_b up to the amplifier lag — the "hysteresis compensated" plant the designs use.
-  ``"literal"`` feeds the plant's own x_h = G_h v − v_p into u = (x_h + u_b)/G_h;
-  ``"none"`` drives the amplifier with u_b directly.
+* Eq 16–17 feedforward ``u = (x_h + u_b)/G_h``: x_h is the Bouc-Wen state of eq 2, driven by
+  the piezo voltage, i.e. the amplifier *output* v = G_v u (eq 15 drives x_2 by ẋ_1). Taken
+  literally (u, the amplifier *input*, on the left) the compensator cancels the hysteresis
+  only for a unit-gain amplifier; with G_v = 15 it adds 14 x_h. The physically consistent
+  reading (``compensator="amplifier"``, default) writes eq 16 at the amplifier output and
+  drives the compensator's own Bouc-Wen model through a copy of the amplifier model, as the
+  plant's hysteresis is driven: v̂ = D_v u, x̂_h = G_h v̂ − BW(v̂), u = (x̂_h + G_v u_b)/(G_h G_v).
+  With D_v = G_v ℓ (ℓ the unit-gain 4 kHz lag) and x̂_h = x_h (same model, same input), the
+  plant sees v_p = G_h v − x_h = D_v u_b − (1 − ℓ) x_h: the design plant D_v u_b up to the
+  part of x_h faster than the amplifier. There is no algebraic loop. ``"unfiltered"`` is the previous reading, the eq 16 model driven by the
+  unfiltered command v_c (:class:`BoucWenCompensator`, u = v_c/G_v): the controller's fast
+  swings then reach the model but not the plant (behind the 4 kHz amplifier), the two
+  Bouc-Wen states part and the small-signal loop no longer matches the design (19 % against
+  56 % of a 1 nm x step at 0.1 ms). ``"literal"`` feeds the plant's own x_h = G_h v − v_p into
+  u = (x_h + u_b)/G_h; ``"none"`` drives the amplifier with u_b directly.
+* Current reference path (``reference_filter``): the designs (eq 24) see the current only
+  through the 13 kHz current sensor, and the weight W_zt acts on i_t in A (≈1e-9 of the volt
+  signals), so nothing in the synthesis limits the *true* current: to make the sensed current
+  rise in 6 µs the controller over-drives the tip, and the true current of the linear design
+  loop itself overshoots a reference step by 421 % (the engine: 483–570 %, a 1.7–1.9 nA peak).
+  ``"sensor"`` (default) passes the current reference through a unit-gain copy of the
+  current-sensor model, a reference pre-filter (two-degree-of-freedom control): the error
+  v_zr' − v_z is then D_zc (i_ref − i_t), so the true current follows the reference with the
+  loop's own complementary sensitivity (no overshoot). The paper prints no pre-filter;
+  ``"none"`` compares v_zr directly. The filter does not act on disturbances (surface,
+  couplings, noise), so the scan results do not change with it.
 """
 
 from __future__ import annotations
@@ -52,8 +69,9 @@ from piezokit.design.plants import StmParams
 from piezokit.errors import ParameterError
 from piezokit.hysteresis.bouc_wen import BoucWenCompensator, BoucWenParams
 
-COUPLINGS = ("high_pass", "eq5", "none")
-COMPENSATORS = ("amplifier", "literal", "none")
+COUPLINGS = ("eq5", "high_pass", "none")
+COMPENSATORS = ("amplifier", "unfiltered", "literal", "none")
+REFERENCE_FILTERS = ("sensor", "none")
 
 
 @dataclass(frozen=True)
@@ -67,9 +85,12 @@ class StmModel:
     frequency_unit : str
         ``"Hz"`` or ``"rad/s"``: how Table 1 bandwidths are read.
     coupling : str
-        ``"high_pass"``, ``"eq5"`` or ``"none"`` (see module docstring).
+        ``"eq5"``, ``"high_pass"`` or ``"none"`` (see module docstring).
     compensator : str
-        ``"amplifier"``, ``"literal"`` or ``"none"`` (eq 16–17 reading).
+        ``"amplifier"``, ``"unfiltered"``, ``"literal"`` or ``"none"`` (eq 16–17 reading).
+    reference_filter : str
+        ``"sensor"`` (the current reference through a unit-gain copy of the current-sensor
+        model) or ``"none"`` (see module docstring).
     hysteresis : BoucWenParams
         Bouc-Wen set of §IV-B (Γ 0.7091, Φ 2.0476, Ψ 0.1949, G_h 1.143).
     gap : float
@@ -78,7 +99,8 @@ class StmModel:
         Distance beyond which no current flows (m; eq 12: 1 nm).
     noise_asd : float
         One-sided ASD of the current-sensor output noise n (V/√Hz; §V prints 10 mV/√Hz, see
-        ``docs/cases/stm.md`` for why the scenarios read it as 10 µV/√Hz).
+        ``docs/cases/stm.md``: the scenarios use the level calibrated on case I by
+        :func:`piezokit.cases.stm.calibrate.calibrate_noise`).
     noise_bandwidth : float
         Corner (Hz) of a first-order low-pass shaping n; 0 keeps it white up to the Nyquist
         frequency 1/(2 dt) of the simulation (eq 14 literally, n added after the sensor).
@@ -86,8 +108,9 @@ class StmModel:
 
     table1: StmParams = StmParams()
     frequency_unit: str = "Hz"
-    coupling: str = "high_pass"
+    coupling: str = "eq5"
     compensator: str = "amplifier"
+    reference_filter: str = "sensor"
     hysteresis: BoucWenParams = BoucWenParams(gamma=0.7091, phi=2.0476, psi=0.1949, gain=1.143)
     gap: float = 0.5e-9
     d_max: float = 1e-9
@@ -102,6 +125,9 @@ class StmModel:
         if self.compensator not in COMPENSATORS:
             raise ParameterError(f"compensator: expected one of {', '.join(COMPENSATORS)}, "
                                  f"got {self.compensator!r}")
+        if self.reference_filter not in REFERENCE_FILTERS:
+            raise ParameterError(f"reference_filter: expected one of {', '.join(REFERENCE_FILTERS)}, "
+                                 f"got {self.reference_filter!r}")
         V.positive("gap", self.gap)
         V.positive("d_max", self.d_max)
         if self.gap >= self.d_max:
@@ -218,15 +244,39 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
     d.connect(iref.output, refz.input)
     err = d.add(sim.Sum("+-", "err", width=3, unit="V"))
     d.connect(refv.output, err.inputs[0][0:2])
-    d.connect(refz.output, err.inputs[0][2])
+    if m.reference_filter == "sensor":  # unit-gain copy of the current sensor (in volts)
+        rf = d.add(sim.LTI(dyn.first_order_lag(1.0, m.w(m.table1.current_bw)), "v_zr_filter", unit="V"))
+        d.connect(refz.output, rf.input)
+        d.connect(rf.output, err.inputs[0][2])
+    else:
+        d.connect(refz.output, err.inputs[0][2])
     kb = d.add(sim.LTI(K, "K", unit="V"))
     d.connect(err.output, kb.input)
     u_all = d.add(sim.Gain(np.eye(3), "u", unit="V"))  # probe point of the amplifier inputs
     pos = {}
     for i, a in enumerate("xy"):
         amp = d.add(sim.LTI(m.amplifier(), f"amp_{a}", unit="V"))
+        gv, gh = m.table1.amp_gain, m.hysteresis.gain
         if m.compensator == "amplifier":
-            gv = m.table1.amp_gain
+            # eq 16 at the amplifier output, its Bouc-Wen model driven by a copy of the amplifier
+            amp_m = d.add(sim.LTI(m.amplifier(), f"ff_amp_{a}", unit="V"))
+            bw_m = d.add(sim.BoucWen(m.hysteresis, f"ff_bw_{a}", unit="V"))
+            xh_m = d.add(sim.Sum("+-", f"ff_xh_{a}", unit="V"))       # x̂_h = G_h v̂ − BW(v̂)
+            ghv_m = d.add(sim.Gain(gh, f"ff_ghv_{a}", unit="V"))
+            ffs = d.add(sim.Sum("++", f"ff_sum_{a}", unit="V"))
+            gub = d.add(sim.Gain(gv, f"ff_in_{a}", unit="V"))
+            post = d.add(sim.Gain(1.0 / (gh * gv), f"ff_out_{a}", unit="V"))
+            d.connect(u_all.output[i], amp_m.input)
+            d.connect(amp_m.output, bw_m.input)
+            d.connect(amp_m.output, ghv_m.input)
+            d.connect(ghv_m.output, xh_m.inputs[0])
+            d.connect(bw_m.output, xh_m.inputs[1])
+            d.connect(kb.output[i], gub.input)
+            d.connect(xh_m.output, ffs.inputs[0])
+            d.connect(gub.output, ffs.inputs[1])
+            d.connect(ffs.output, post.input)
+            d.connect(post.output, u_all.input[i])
+        elif m.compensator == "unfiltered":
             pre = d.add(sim.Gain(gv, f"ff_in_{a}", unit="V"))
             ff = d.add(sim.Hysteresis(BoucWenCompensator(m.hysteresis), f"ff_{a}", unit="V"))
             post = d.add(sim.Gain(1.0 / gv, f"ff_out_{a}", unit="V"))
@@ -238,7 +288,6 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
         bw = d.add(sim.BoucWen(m.hysteresis, f"bw_{a}", unit="V"))
         d.connect(amp.output, bw.input)
         if m.compensator == "literal":
-            gh = m.hysteresis.gain
             xh = d.add(sim.Sum("+-", f"xh_{a}", unit="V"))      # x_h = G_h v − v_p
             ghv = d.add(sim.Gain(gh, f"ghv_{a}", unit="V"))
             d.connect(amp.output, ghv.input)

@@ -50,15 +50,18 @@ class SimSettings:
 @dataclass(frozen=True)
 class PlantSettings:
     """Readings of the model (see :mod:`piezokit.cases.stm.model`): ``frequency_unit``,
-    ``coupling`` (high_pass | eq5), ``compensator`` (amplifier | literal | none), operating
-    ``gap`` d_p (m), ``noise_asd`` (V/√Hz) and ``noise_bandwidth`` (Hz, 0 = white)."""
+    ``coupling`` (eq5 | high_pass), ``compensator`` (amplifier | unfiltered | literal | none),
+    ``reference_filter`` (sensor | none), operating ``gap`` d_p (m), ``noise_asd`` (V/√Hz, the
+    level calibrated on case I by :func:`piezokit.cases.stm.calibrate.calibrate_noise`) and
+    ``noise_bandwidth`` (Hz, 0 = white to the Nyquist frequency, eq 14 as printed)."""
 
     frequency_unit: str = "Hz"
-    coupling: str = "high_pass"
+    coupling: str = "eq5"
     compensator: str = "amplifier"
+    reference_filter: str = "sensor"
     gap: float = 0.5e-9
-    noise_asd: float = 10e-6
-    noise_bandwidth: float = 13e3
+    noise_asd: float = 1.70e-6
+    noise_bandwidth: float = 0.0
 
     def __post_init__(self):
         if self.coupling not in ("high_pass", "eq5"):
@@ -69,7 +72,8 @@ class PlantSettings:
         """The :class:`StmModel` (couplings removed when ``coupled`` is False: case I)."""
         return StmModel(frequency_unit=self.frequency_unit,
                         coupling=self.coupling if coupled else "none",
-                        compensator=self.compensator, gap=self.gap, noise_asd=self.noise_asd,
+                        compensator=self.compensator, reference_filter=self.reference_filter,
+                        gap=self.gap, noise_asd=self.noise_asd,
                         noise_bandwidth=self.noise_bandwidth)
 
 
