@@ -54,13 +54,12 @@ def _why(traj: str, case: str, key: str, ours: float, paper: float, gamma_spread
     if 0.5 <= r <= 2.0:
         return ""
     if key == "sd_z_pA" and case == "I":
-        return ("lower: with noise read as 10 µV/√Hz the SD is the surface residual (1.2 pA) plus "
-                "noise; the paper's ≈7 pA is the same in all three case-I runs, i.e. set by its "
-                "(unstated) noise realization")
+        return ("the noise level is calibrated on raster case I (7.18 pA); the other case-I SDs "
+                "differ only by the surface residual and the noise realization")
     if key == "sd_z_pA" and case == "II":
-        return ("lower: our case-II deviation is set by the high-pass couplings G s/(s+ω) filtered "
-                "by the SISO z loop; the paper's larger values suggest stronger coupling "
-                "excitation (e.g. the eq 5 lead-lag reading, see the readings table)")
+        return ("lower: our case-II deviation is set by the printed eq 5-8 couplings filtered by "
+                "the SISO z loop; the SISO z design (γ 0.83 against 0.72) rejects them better "
+                "than the paper's")
     if key.startswith("mae"):
         return (f"lower: our loops track with {ours:.2g} nm lag error (verified H∞ designs, γ "
                 f"within {100 * gamma_spread:.0f} % of the paper's); the paper's figures give no "
@@ -87,8 +86,15 @@ def _step(ds, mdl) -> dict:
     tl = np.linspace(0, 2e-3, 4001)
     yl = control.step_response(cl[2, 2], tl).outputs.reshape(-1)
     lin = MT.step_figures(tl, yl, 0.0, 0.0, float(yl[-1]))
+    d0 = build_diagram(dc.replace(m, reference_filter="none"), ds.controller("mimo"), dt,
+                       current_ref=lambda t: np.where(t >= t0, ip, ip / 2))
+    r0 = d0.build().simulate(dur, log_every=1)
+    unf = MT.step_figures(r0.time, r0["i_t"], t0, ip / 2, ip)
+    unf["peak_nA"] = float(r0["i_t"][r0.time >= t0].max() * 1e9)
+    nl["peak_nA"] = float(res["i_t"][res.time >= t0].max() * 1e9)
     k = res.time >= t0 - 2e-4
     return {"nonlinear": nl, "nonlinear_sensed": sensed, "linear": lin,
+            "nonlinear_no_reference_filter": unf,
             "curves": {"nonlinear engine, eq 12 (0.25 → 0.5 nA)": (res.time[k] - t0, res["i_t"][k]),
                        "linear design loop, eq 13 (scaled 0.25 → 0.5 nA)": (tl, ip / 2 + ip / 2 * yl / yl[-1])}}
 
@@ -104,20 +110,25 @@ def _variant(label: str, sc, *, duration=None, short=None) -> dict:
 
 
 def _variants(base: dict, short: float | None = None) -> list[dict]:
-    """The readings that change the result, on the raster (shortened where the run is slow)."""
+    """The readings that change the result: the text's high-pass couplings on all nine cases,
+    the rest on the raster (shortened where the run is slow)."""
     out = []
+    for (traj, case), sc in base.items():
+        out.append(_variant("couplings as the text's high-pass G s/(s+w) (not the printed eq 5-8)",
+                            dc.replace(sc, plant=dc.replace(sc.plant, coupling="high_pass")), short=short))
     r2, r3 = base[("raster", "II")], base[("raster", "III")]
     for sc in (r2, r3):
-        out.append(_variant("couplings as printed in eq 5-8 (lead-lag G(s+2w)/(s+w))",
-                            dc.replace(sc, plant=dc.replace(sc.plant, coupling="eq5")), short=short))
         out.append(_variant("raster with smoothed x turn-arounds (5 % of the line period)",
                             dc.replace(sc, scan=dc.replace(sc.scan, turnaround=0.05)), short=short))
     for sc in (base[("raster", "I")], r3):
-        out.append(_variant("noise 10 mV/√Hz as printed, white to 500 kHz",
+        out.append(_variant("noise 10 mV/√Hz as printed, white",
                             dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=10e-3, noise_bandwidth=0.0)),
                             short=short))
-        out.append(_variant("noise 10 µV/√Hz, white to 500 kHz (not band-limited)",
-                            dc.replace(sc, plant=dc.replace(sc.plant, noise_bandwidth=0.0)), short=short))
+        out.append(_variant("noise 22 µV/√Hz band-limited to 13 kHz (round-2 reading, not printed)",
+                            dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=22e-6, noise_bandwidth=13e3)),
+                            short=short))
+    out.append(_variant("eq 16 model driven by the unfiltered command (round-2 reading)",
+                        dc.replace(r3, plant=dc.replace(r3.plant, compensator="unfiltered")), short=short))
     out.append(_variant("eq 16 literally before the amplifier (u = (x_h + u_b)/G_h), first 0.2 s",
                         dc.replace(r3, plant=dc.replace(r3.plant, compensator="literal")), duration=0.2, short=short))
     return out
