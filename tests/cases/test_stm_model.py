@@ -83,7 +83,8 @@ def test_operating_point_and_units():
 
 @pytest.mark.parametrize("kw, match", [({"coupling": "x"}, "coupling"), ({"compensator": "inverse"}, "compensator"),
                                        ({"gap": 2e-9}, "gap"), ({"noise_asd": -1.0}, "noise_asd"),
-                                       ({"reference_filter": "lead"}, "reference_filter")])
+                                       ({"reference_filter": "lead"}, "reference_filter"),
+                                       ({"compensator_lead": 0.5}, "compensator_lead")])
 def test_bad_model_settings(kw, match):
     with pytest.raises(ParameterError, match=match):
         M.StmModel(**kw)
@@ -104,11 +105,11 @@ def test_builtin_scenarios_load_strictly(tmp_path):
         scenarios.load(str(p))
 
 
-def _x_step(ds, compensator, dx):
+def _x_step(ds, compensator, dx, lead=10.0):
     """Engine (case I, settled at the origin) against the SISO design loop for an x step dx (m)."""
     from piezokit.design.plants import stm_siso_problem
 
-    mdl = M.StmModel(coupling="none", noise_asd=0.0, compensator=compensator)
+    mdl = M.StmModel(coupling="none", noise_asd=0.0, compensator=compensator, compensator_lead=lead)
     dt, ts, dur = 1e-6, 5e-3, 4e-4
     cm = M.build_diagram(mdl, ds.controller("siso"), dt,
                          pos_ref=lambda t: np.column_stack([dx * (t >= ts), 0 * t])).build()
@@ -122,9 +123,10 @@ def _x_step(ds, compensator, dx):
     lin = control.feedback(control.series(ds.siso["x"].K, stm_siso_problem("x").plant), 1, sign=-1)
     y = np.asarray(control.forced_response(lin, t, step * np.ones(t.size)).outputs).reshape(-1) / step
     # the compensated plant of the amplifier-copy reading, linearized at the virgin state
-    # (x_h ≈ Γ v): D_v (G_h − Γ)(s + a) / (G_h s + (G_h − Γ) a), a the amplifier bandwidth
+    # (x_h ≈ Γ v): D_v (G_h − Γ)(s + b) / (G_h s + (G_h − Γ) b), b the amplifier bandwidth a
+    # times the compensator lead b/a (b = a without the lead)
     h = mdl.hysteresis
-    a = mdl.w(mdl.table1.amp_bw)
+    a = mdl.w(mdl.table1.amp_bw) * (mdl.compensator_lead or 1.0)
     lag_lead = control.tf([h.gain - h.gamma, (h.gain - h.gamma) * a], [h.gain, (h.gain - h.gamma) * a])
     lin2 = control.feedback(control.series(ds.siso["x"].K, lag_lead, stm_siso_problem("x").plant), 1, sign=-1)
     y2 = np.asarray(control.forced_response(lin2, t, step * np.ones(t.size)).outputs).reshape(-1) / step
@@ -135,15 +137,21 @@ def _x_step(ds, compensator, dx):
 def test_eq16_model_behind_an_amplifier_copy_follows_its_linearization(ds):
     """The eq 16 compensator whose Bouc-Wen model is driven through a copy of the amplifier
     sees exactly the plant's hysteresis input. For a 0.01 nm x step (Bouc-Wen in its linear
-    range, x_h ≈ Γ v) the engine then follows the linear loop of the compensated plant, the
-    design plant times the lag-lead that compensating through the 4 kHz lag leaves (pole
-    1.5 kHz, zero 4 kHz); that lag-lead is why it differs from the design loop. For a 1 nm
-    step the controller's fast swings take Bouc-Wen out of its linear range."""
-    v, y, y2, k = _x_step(ds, "amplifier", 1e-11)
+    range, x_h ≈ Γ v) the engine follows the linear loop of the compensated plant: the design
+    plant times the lag-lead that compensating behind the amplifier lag leaves (pole 1.5 kHz,
+    zero 4 kHz without the lead; 15 / 40 kHz with it). Without the lead that lag-lead sits at
+    the x crossover and the engine departs from the design loop; with it, engine and design
+    loop agree. The round-2 reading (model on the unfiltered command) departs from both."""
+    v, y, y2, k = _x_step(ds, "amplifier", 1e-11, lead=0.0)
     assert np.abs(v - y2).max() < 0.05
     assert np.abs(v - y).max() > 0.1        # the design loop ignores the lag-lead
-    v1, _, y21, _ = _x_step(ds, "amplifier", 1e-9)
-    assert abs(v1[-1] - 1.0) < 0.3 and np.abs(v1 - y21).max() > 0.2
+    v, y, y2, k = _x_step(ds, "amplifier", 1e-11)
+    assert np.abs(v - y2).max() < 0.05
+    assert np.abs(v - y).max() < 0.05       # with the lead: engine = design loop
+    v1, y1, _, k1 = _x_step(ds, "amplifier", 1e-9)
+    assert abs(v1[k1] - y1[k1]) < 0.1 and abs(v1[-1] - 1.0) < 0.1
+    vu, yu, _, ku = _x_step(ds, "unfiltered", 1e-9)
+    assert yu[ku] - vu[ku] > 0.3             # round 2: 19 % against 56 % at 0.1 ms
 
 
 def test_current_step_true_current_is_safe(ds):

@@ -34,7 +34,15 @@ Loop simulated by :mod:`piezokit.sim` (SI units: m, A, V, s)::
   plant's hysteresis is driven: v̂ = D_v u, x̂_h = G_h v̂ − BW(v̂), u = (x̂_h + G_v u_b)/(G_h G_v).
   With D_v = G_v ℓ (ℓ the unit-gain 4 kHz lag) and x̂_h = x_h (same model, same input), the
   plant sees v_p = G_h v − x_h = D_v u_b − (1 − ℓ) x_h: the design plant D_v u_b up to the
-  part of x_h faster than the amplifier. There is no algebraic loop. ``"unfiltered"`` is the previous reading, the eq 16 model driven by the
+  part of x_h faster than the amplifier. There is no algebraic loop. Linearized where
+  x_h ≈ Γ v, that residual makes the compensated plant D_v (G_h − Γ)(s + a)/(G_h s + (G_h − Γ) a):
+  a lag-lead with its pole at 1.5 kHz, right at the x/y crossover (1.35 kHz), and at the
+  raster's sharp reversals, where ẋ_h jumps, a transient that the cross-couplings carry into
+  the current (raster case III 6.4 % peak deviation with the noise off). ``compensator_lead``
+  (default b/a = 10) passes x̂_h through the lead (1 + s/a)/(1 + s/b), which inverts the
+  *linear* amplifier model up to b = 40 kHz (no inverse of the hysteresis is needed): the
+  residual becomes s/(s + b) x_h and the lag-lead moves to 15 kHz / 40 kHz (raster case III
+  peak 1.3 % with the noise off). ``"unfiltered"`` is the previous reading, the eq 16 model driven by the
   unfiltered command v_c (:class:`BoucWenCompensator`, u = v_c/G_v): the controller's fast
   swings then reach the model but not the plant (behind the 4 kHz amplifier), the two
   Bouc-Wen states part and the small-signal loop no longer matches the design (19 % against
@@ -88,6 +96,10 @@ class StmModel:
         ``"eq5"``, ``"high_pass"`` or ``"none"`` (see module docstring).
     compensator : str
         ``"amplifier"``, ``"unfiltered"``, ``"literal"`` or ``"none"`` (eq 16–17 reading).
+    compensator_lead : float
+        b/a of the lead (1 + s/a)/(1 + s/b) on the compensation term x̂_h of the
+        ``"amplifier"`` reading (a the amplifier bandwidth): it advances x̂_h through the
+        amplifier lag up to b = 10 a = 40 kHz; 0 removes it (see module docstring).
     reference_filter : str
         ``"sensor"`` (the current reference through a unit-gain copy of the current-sensor
         model) or ``"none"`` (see module docstring).
@@ -111,6 +123,7 @@ class StmModel:
     coupling: str = "eq5"
     compensator: str = "amplifier"
     reference_filter: str = "sensor"
+    compensator_lead: float = 10.0
     hysteresis: BoucWenParams = BoucWenParams(gamma=0.7091, phi=2.0476, psi=0.1949, gain=1.143)
     gap: float = 0.5e-9
     d_max: float = 1e-9
@@ -128,6 +141,10 @@ class StmModel:
         if self.reference_filter not in REFERENCE_FILTERS:
             raise ParameterError(f"reference_filter: expected one of {', '.join(REFERENCE_FILTERS)}, "
                                  f"got {self.reference_filter!r}")
+        V.nonnegative("compensator_lead", self.compensator_lead)
+        if 0 < self.compensator_lead <= 1:
+            raise ParameterError(f"compensator_lead: expected 0 (off) or a ratio b/a above 1, "
+                                 f"got {self.compensator_lead!r}")
         V.positive("gap", self.gap)
         V.positive("d_max", self.d_max)
         if self.gap >= self.d_max:
@@ -272,7 +289,14 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
             d.connect(ghv_m.output, xh_m.inputs[0])
             d.connect(bw_m.output, xh_m.inputs[1])
             d.connect(kb.output[i], gub.input)
-            d.connect(xh_m.output, ffs.inputs[0])
+            if m.compensator_lead > 0:   # (s + a)/(a (1 + s/b)): undoes the amplifier lag up to b
+                aa = m.w(m.table1.amp_bw)
+                bb = m.compensator_lead * aa
+                lead = d.add(sim.LTI(control.tf([1.0 / aa, 1.0], [1.0 / bb, 1.0]), f"ff_lead_{a}", unit="V"))
+                d.connect(xh_m.output, lead.input)
+                d.connect(lead.output, ffs.inputs[0])
+            else:
+                d.connect(xh_m.output, ffs.inputs[0])
             d.connect(gub.output, ffs.inputs[1])
             d.connect(ffs.output, post.input)
             d.connect(post.output, u_all.input[i])
