@@ -26,8 +26,8 @@ def test_mimo_keeps_the_current_in_band_and_beats_siso(traj):
     m3 = _run(f"stm-{traj}-mimo", 0.25)
     assert m1["in_band"] == 1.0
     assert m2["in_band"] < 0.95 and m2["max_dev_pct"] > 10.0  # case II leaves the ±5 % band
-    assert m3["in_band"] > 0.97                     # raster: only at the sharp triangle corners
-    assert m3["sd_z_pA"] < 0.6 * m2["sd_z_pA"]
+    assert m3["in_band"] > 0.9999                   # raster corners included (noise tails only)
+    assert m3["sd_z_pA"] < 0.3 * m2["sd_z_pA"]      # full runs: 86 / 66 / 89 % improvement
     for m in (m1, m2, m3):
         assert m["mae_x_pct"] < 1.0 and m["mae_y_pct"] < 1.0
         assert abs(m["mean_i_nA"] - 0.5) < 0.005
@@ -68,3 +68,20 @@ def test_reproduce_shortened_writes_report_and_json(tmp_path):
     for f in ("fig_raster_caseIII.png", "step.png", "topography_spiral.png"):
         assert (tmp_path / f).exists() and f in html
     assert (tmp_path / "topography_lissajous.gwy").exists()
+
+
+@pytest.mark.slow
+def test_noise_level_of_the_scenarios_is_the_case_one_calibration():
+    """The scenarios' noise level is what bisection on raster case I (7.18 pA, Table 2) finds;
+    the calibration is seeded, so it is reproducible, and a target outside the bracket is an
+    error naming the argument."""
+    from piezokit.cases.stm import calibrate as C
+    from piezokit.errors import ParameterError
+
+    _, sc = scenarios.load("stm-raster-siso-nocoupling")
+    cal = C.calibrate_noise(duration=0.1, lower=1e-7, upper=1e-5, rtol=0.01)
+    assert abs(cal.sd_pA / 7.18 - 1) <= 0.01
+    assert abs(cal.noise_asd / sc.plant.noise_asd - 1) < 0.05
+    assert sc.plant.noise_bandwidth == 0.0          # white, as eq 14 prints it
+    with pytest.raises(ParameterError, match="target_sd_pA"):
+        C.calibrate_noise(1e4, duration=0.02, lower=1e-7, upper=1e-6)

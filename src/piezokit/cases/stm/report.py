@@ -110,8 +110,8 @@ def run_report(run, figures) -> Report:
 
 READINGS = (
     ("Table 1 frequencies", "Hz (ω = 2π·value), as printed with kHz/Hz units"),
-    ("Cross-couplings eq 5-8", "high-pass G s/(s+ω) as the text says; the printed lead-lag G(s+2ω)/(s+ω) "
-     "is shown as a variant"),
+    ("Cross-couplings eq 5-8", "as printed in eq 5-8 and expanded in eq 15 (what the paper simulated): the "
+     "lead-lag G(s+2ω)/(s+ω); the text's high-pass G s/(s+ω) is a variant run on all nine cases"),
     ("Signs of eq 11 and the eq 15 x_18 row", "d = d0 + z_S + z_zx + z_zy − z_zp: the z piezo extends towards "
      "the sample; the x_18 row of eq 15 has the same signs (+k i_p x_16, −k i_p z_S), so both agree"),
     ("Tunneling law", "eq 12 exactly in simulation, i_0 = i_p e^{k d_p} with the operating gap d_p = 0.5 nm "
@@ -120,10 +120,14 @@ READINGS = (
     ("Design units", "lengths in nm, tunneling current in A (G_zc = 1e9 V/A); D12 = 0 regularized with "
      "ρ = 1e-3 on the controls"),
     ("Feedforward eq 16-17", "written at the amplifier output (the only placement that cancels the "
-     "hysteresis with G_v = 15); the literal placement before the amplifier is a variant"),
-    ("Sensor noise", "10 µV/√Hz band-limited by the 13 kHz current sensor. As printed, 10 mV/√Hz is 2 % of the "
-     "0.5 V set-point per √Hz: any loop of ≥ 10 Hz bandwidth passes ≥ 30 pA SD, incompatible with the "
-     "paper's own 7 pA; a 1 GΩ transimpedance has ≈ 4 µV/√Hz of Johnson noise. Both shown."),
+     "hysteresis with G_v = 15), its Bouc-Wen model driven through a copy of the amplifier model and the "
+     "compensation term advanced by the lead (1+s/a)/(1+s/b), b = 10 a; the model on the unfiltered command "
+     "and the literal placement before the amplifier are variants"),
+    ("Current reference", "through a unit-gain copy of the 13 kHz current-sensor model (a reference "
+     "pre-filter the paper does not print): without it the true current overshoots a step by > 400 %"),
+    ("Sensor noise", "white (eq 14), level calibrated on raster case I = 7.18 pA by bisection: 1.70 µV/√Hz "
+     "at dt = 1 µs. As printed, 10 mV/√Hz is 2 % of the 0.5 V set-point per √Hz: the current is lost (SD "
+     "≈ 29 nA). The round-2 13 kHz band limit is not in the paper; it is a variant."),
     ("Trajectories", "raster 10 lines at 10 Hz (triangle x, raised-cosine staircase y, 1 µm × 2 µm, 1 s); "
      "spiral 10 turns, constant angular velocity, R = 0.25 µm, 1 s; Lissajous 10 Hz / 9 Hz, 1 µm × 1 µm, 1 s; "
      "20 ms of settling at the start point before each scan, excluded from the metrics"),

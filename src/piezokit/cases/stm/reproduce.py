@@ -109,13 +109,20 @@ def _variant(label: str, sc, *, duration=None, short=None) -> dict:
             "mae_y_nm": m["mae_y_nm"], "sd_z_pA": m["sd_z_pA"], "in_band": m["in_band"]}
 
 
-def _variants(base: dict, short: float | None = None) -> list[dict]:
-    """The readings that change the result: the text's high-pass couplings on all nine cases,
-    the rest on the raster (shortened where the run is slow)."""
+def _variants(base: dict, short: float | None = None, runs: dict | None = None) -> list[dict]:
+    """The readings that change the result: the text's high-pass couplings on all nine cases
+    (case I has no couplings, so its base run is reused), the rest on the raster (shortened
+    where the run is slow)."""
     out = []
+    hp = "couplings as the text's high-pass G s/(s+w) (not the printed eq 5-8)"
     for (traj, case), sc in base.items():
-        out.append(_variant("couplings as the text's high-pass G s/(s+w) (not the printed eq 5-8)",
-                            dc.replace(sc, plant=dc.replace(sc.plant, coupling="high_pass")), short=short))
+        if case == "I" and runs is not None:
+            m = runs[(traj, case)].metrics
+            out.append({"reading": hp, "trajectory": traj, "case": case,
+                        "scan_s": short or runs[(traj, case)].trajectory.duration,
+                        **{k: m[k] for k in ("mae_x_nm", "mae_y_nm", "sd_z_pA", "in_band")}})
+            continue
+        out.append(_variant(hp, dc.replace(sc, plant=dc.replace(sc.plant, coupling="high_pass")), short=short))
     r2, r3 = base[("raster", "II")], base[("raster", "III")]
     for sc in (r2, r3):
         out.append(_variant("raster with smoothed x turn-arounds (5 % of the line period)",
@@ -185,7 +192,7 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
     step = _step(ds, runs[("raster", "III")].model)
     R.step_figure(step.pop("curves"), out_dir / "step.png")
     figs.append(("step.png", "Step of the reference current, case III (paper Fig 16)"))
-    variants = _variants(base, scan_duration)
+    variants = _variants(base, scan_duration, runs)
     result = {"runs": rows, "improvement": improvement,
               "step": {**step, "paper_settling_ms": PAPER_STEP["settling_ms"],
                        "paper_overshoot_pct": PAPER_STEP["overshoot_pct"]},

@@ -51,6 +51,7 @@ class SimSettings:
 class PlantSettings:
     """Readings of the model (see :mod:`piezokit.cases.stm.model`): ``frequency_unit``,
     ``coupling`` (eq5 | high_pass), ``compensator`` (amplifier | unfiltered | literal | none),
+    ``compensator_lead`` (b/a of the lead on the eq 16 term, 0 = off),
     ``reference_filter`` (sensor | none), operating ``gap`` d_p (m), ``noise_asd`` (V/√Hz, the
     level calibrated on case I by :func:`piezokit.cases.stm.calibrate.calibrate_noise`) and
     ``noise_bandwidth`` (Hz, 0 = white to the Nyquist frequency, eq 14 as printed)."""
@@ -59,6 +60,7 @@ class PlantSettings:
     coupling: str = "eq5"
     compensator: str = "amplifier"
     reference_filter: str = "sensor"
+    compensator_lead: float = 10.0
     gap: float = 0.5e-9
     noise_asd: float = 1.70e-6
     noise_bandwidth: float = 0.0
@@ -73,6 +75,7 @@ class PlantSettings:
         return StmModel(frequency_unit=self.frequency_unit,
                         coupling=self.coupling if coupled else "none",
                         compensator=self.compensator, reference_filter=self.reference_filter,
+                        compensator_lead=self.compensator_lead,
                         gap=self.gap, noise_asd=self.noise_asd,
                         noise_bandwidth=self.noise_bandwidth)
 
