@@ -85,3 +85,5 @@ def test_noise_level_of_the_scenarios_is_the_case_one_calibration():
     assert sc.plant.noise_bandwidth == 0.0          # white, as eq 14 prints it
     with pytest.raises(ParameterError, match="target_sd_pA"):
         C.calibrate_noise(1e4, duration=0.02, lower=1e-7, upper=1e-6)
+    with pytest.raises(ParameterError, match="trajectory"):
+        C.case_one_sd(1e-6, trajectory="zigzag")

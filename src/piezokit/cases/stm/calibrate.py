@@ -59,13 +59,31 @@ class NoiseCalibration:
 
 def case_one_sd(noise_asd: float, *, trajectory: str = "raster", duration: float = 0.2,
                 seed: int = 0) -> float:
-    """Current SD (pA) of the case-I scenario ``stm-<trajectory>-siso-nocoupling`` with the
-    noise level ``noise_asd`` (V/√Hz), over ``duration`` s of scan, noise seeded by ``seed``."""
+    """Current SD of the case-I scenario ``stm-<trajectory>-siso-nocoupling`` at a noise level.
+
+    Parameters
+    ----------
+    noise_asd : float
+        One-sided ASD of the sensor noise n (V/√Hz).
+    trajectory : {"raster", "spiral", "lissajous"}
+        Case-I scenario.
+    duration : float
+        Scan time (s).
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    float
+        SD of the tunneling current over the scan (eq 28, pA).
+    """
     from piezokit import scenarios
     from piezokit.cases.stm import scenario as S
 
     V.nonnegative("noise_asd", noise_asd)
     V.positive("duration", duration)
+    if trajectory not in S.TRAJECTORIES:
+        raise ParameterError(f"trajectory: expected one of {', '.join(S.TRAJECTORIES)}, got {trajectory!r}")
     _, sc = scenarios.load(f"stm-{trajectory}-siso-nocoupling")
     sc = dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=float(noise_asd)),
                     sim=dc.replace(sc.sim, seed=int(seed)))
