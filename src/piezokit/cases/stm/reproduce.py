@@ -77,7 +77,7 @@ def _step(ds, mdl) -> dict:
     res = d.build().simulate(dur, log_every=1)
     nl = MT.step_figures(res.time, res["i_t"], t0, ip / 2, ip)
     # the current as the current sensor reports it (13 kHz, G_zc): what a user sees and, most
-    # likely, what the paper's Fig 16 plots; the true current's µs spikes are filtered out
+    # likely, what the paper's Fig 16 plots (with the reference filter both agree)
     g_zc = float(control.dcgain(m.current_sensor()))
     sensed = MT.step_figures(res.time, res["v_z"] / g_zc, t0, ip / 2, ip)
     G = loop_plant(ds.coupling, ds.frequency_unit)
