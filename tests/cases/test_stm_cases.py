@@ -24,13 +24,14 @@ def test_mimo_keeps_the_current_in_band_and_beats_siso(traj):
     m1 = _run(f"stm-{traj}-siso-nocoupling", 0.25)
     m2 = _run(f"stm-{traj}-siso", 0.25)
     m3 = _run(f"stm-{traj}-mimo", 0.25)
-    assert m1["in_band"] == 1.0
+    assert m1["in_band"] > 0.999                    # 7.18 pA of white noise: 5 % is 3.5 sigma
     assert m2["in_band"] < 0.95 and m2["max_dev_pct"] > 10.0  # case II leaves the ±5 % band
     assert m3["in_band"] > 0.9999                   # raster corners included (noise tails only)
     assert m3["sd_z_pA"] < 0.3 * m2["sd_z_pA"]      # full runs: 86 / 66 / 89 % improvement
     for m in (m1, m2, m3):
         assert m["mae_x_pct"] < 1.0 and m["mae_y_pct"] < 1.0
-        assert abs(m["mean_i_nA"] - 0.5) < 0.005
+    for m in (m1, m3):  # case II: the SISO z loop trails the couplings' 2 G_cc DC tilt (eq 5)
+        assert abs(m["mean_i_nA"] - 0.5) < 0.005, m["case"]
 
 
 def test_topographic_image_correlates_with_the_surface(tmp_path):
