@@ -68,8 +68,9 @@ def _why(traj: str, case: str, key: str, ours: float, paper: float, gamma_spread
 
 
 def _step(ds, mdl) -> dict:
-    """Current step 0.25 → 0.5 nA (case III): nonlinear engine (noise off) and the linear
-    design loop (eq 13, sensed current)."""
+    """Current step 0.25 → 0.5 nA (case III): nonlinear engine (noise off), with and without
+    the reference filter, and the linear design loop (eq 13, sensed current, same reference
+    path as the engine)."""
     m = dc.replace(mdl, noise_asd=0.0)
     t0, dur, dt = 5e-3, 7e-3, 1e-6
     ip = m.i_p
@@ -84,7 +85,10 @@ def _step(ds, mdl) -> dict:
     K = control.ss(ds.mimo.K)
     cl = control.feedback(control.series(K, G), np.eye(3), sign=-1)
     tl = np.linspace(0, 2e-3, 4001)
-    yl = control.step_response(cl[2, 2], tl).outputs.reshape(-1)
+    ref = cl[2, 2]
+    if m.reference_filter == "sensor":  # the same reference path as the engine
+        ref = control.series(control.ss(m.current_sensor()) * (1.0 / g_zc), ref)
+    yl = control.step_response(ref, tl).outputs.reshape(-1)
     lin = MT.step_figures(tl, yl, 0.0, 0.0, float(yl[-1]))
     d0 = build_diagram(dc.replace(m, reference_filter="none"), ds.controller("mimo"), dt,
                        current_ref=lambda t: np.where(t >= t0, ip, ip / 2))
