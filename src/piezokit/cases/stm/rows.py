@@ -4,9 +4,10 @@
 assembles (runs, improvement, step, designs, reading variants) into :class:`Quantity` rows.
 
 Kinds: the plant is the paper's own model (eq 1–15, Table 1), so no number here was set to
-match a result; every row is ``predicted``. The case-I current SD depends on the sensor noise,
-which the paper prints as 10 mV/√Hz and the scenarios read as 10 µV/√Hz band-limited at 13 kHz
-(not fitted to case I), so those rows are predicted too, with a note. The H∞ γ rows are
+match a result, with one exception: the sensor-noise level. The paper prints 10 mV/√Hz, which its
+own Table 2 rules out; the level is calibrated (:mod:`piezokit.cases.stm.calibrate`) so that the
+raster case-I current SD is the paper's 7.18 pA, so that one row is ``calibrated`` and every other
+row (the spiral and Lissajous case I, all of cases II and III) is predicted from it. The H∞ γ rows are
 predicted: with the paper's plant and weights nothing was tuned, and no test shows them set by
 the weights alone. Reading variants have no paper number (they show what a reading changes).
 """
@@ -14,6 +15,7 @@ the weights alone. Reading variants have no paper number (they show what a readi
 from __future__ import annotations
 
 from piezokit.cases.results import Quantity
+from piezokit.cases.stm.calibrate import TARGET as CALIBRATION_TARGET
 
 #: Metric key → (row label, unit).
 METRICS = {"mae_x_nm": ("MAE x (eq 27)", "nm"), "mae_y_nm": ("MAE y (eq 27)", "nm"),
@@ -26,11 +28,15 @@ def _run_rows(r: dict) -> list[Quantity]:
     where = f"{r['trajectory']}, case {r['case']}"
     for key, (label, unit) in METRICS.items():
         note = r["notes"].get(key, "")
-        if key == "sd_z_pA" and r["case"] == "I":
-            note = ("set by the sensor noise, read as 10 µV/√Hz band-limited at 13 kHz (not fitted); "
+        kind = "predicted"
+        if key == "sd_z_pA" and (r["trajectory"], r["case"]) == CALIBRATION_TARGET[:2]:
+            kind = "calibrated"
+            note = ("the white sensor-noise level is calibrated on this row (stm.calibrate); "
                     + note).rstrip("; ")
+        elif key == "sd_z_pA" and r["case"] == "I":
+            note = ("predicted from the noise level calibrated on the raster case I; " + note).rstrip("; ")
         out.append(Quantity(f"{where}: {label} (Table {_TABLE[r['trajectory']]})", r[key], r[f"paper_{key}"],
-                            unit, note))
+                            unit, note, kind=kind))
     out.append(Quantity(f"{where}: time with the current in ±5 %", 100 * r["in_band"], None, "%",
                         f"max deviation {r['max_dev_pct']:.1f} %; the paper asks < 5 % deviation"))
     return out
