@@ -185,13 +185,14 @@ def check_cli(args: list[str], ok_codes=(0,)) -> None:
 @pytest.fixture
 def stubs(monkeypatch):
     """Replace the long computations behind run, design and fit by :func:`_reached`."""
-    import piezokit.cases.single_axis as single_axis
-    import piezokit.cases.stm.scenario as stm
+    import importlib
+
+    from piezokit import scenarios
     import piezokit.design.hinf as hinf
     import piezokit.ident.hysteresis as ident
 
-    for mod in (single_axis, stm):
-        monkeypatch.setattr(mod, "run", _reached)
+    for name in scenarios.MODELS.values():   # every case model a scenario can name
+        monkeypatch.setattr(importlib.import_module(name), "run", _reached)
     monkeypatch.setattr(hinf, "hinf_synthesis", _reached)
     monkeypatch.setattr(ident, "fit_pi", _reached)
 
