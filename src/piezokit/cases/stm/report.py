@@ -125,7 +125,7 @@ READINGS = (
      "and the literal placement before the amplifier are variants"),
     ("Current reference", "through a unit-gain copy of the 13 kHz current-sensor model (a reference "
      "pre-filter the paper does not print): without it the true current overshoots a step by > 400 %"),
-    ("Sensor noise", "white (eq 14), level calibrated on raster case I = 7.18 pA by bisection: 1.70 µV/√Hz "
+    ("Sensor noise", "white (eq 14), level calibrated on raster case I = 7.18 pA by bisection: 1.65 µV/√Hz "
      "at dt = 1 µs. As printed, 10 mV/√Hz is 2 % of the 0.5 V set-point per √Hz: the current is lost (SD "
      "≈ 29 nA). The round-2 13 kHz band limit is not in the paper; it is a variant."),
     ("Trajectories", "raster 10 lines at 10 Hz (triangle x, raised-cosine staircase y, 1 µm × 2 µm, 1 s); "

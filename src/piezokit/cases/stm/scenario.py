@@ -62,7 +62,7 @@ class PlantSettings:
     reference_filter: str = "sensor"
     compensator_lead: float = 10.0
     gap: float = 0.5e-9
-    noise_asd: float = 1.70e-6
+    noise_asd: float = 1.65e-6
     noise_bandwidth: float = 0.0
 
     def __post_init__(self):
