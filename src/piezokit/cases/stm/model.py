@@ -171,7 +171,8 @@ class StmModel:
 
 
 def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=0.0,
-                  pos_ref=None, current_ref=None) -> sim.Diagram:
+                  pos_ref=None, current_ref=None, delay: float = 0.0,
+                  controller_model: StmModel | None = None) -> sim.Diagram:
     """The closed-loop STM as a :class:`piezokit.sim.Diagram`.
 
     Parameters
@@ -189,6 +190,13 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
         are v_r = G_c · position.
     current_ref : callable, float or array, optional
         Reference current (A); i_p by default. v_zr = G_zc · current.
+    delay : float
+        Loop delay (s) between the amplifier inputs u and the amplifiers (DAC, electronics),
+        on the three axes; a whole number of plant steps; 0 (default) = none.
+    controller_model : StmModel, optional
+        The model the controller side believes in: the reference scalings G_c, G_zc and i_p,
+        the feedforward's G_v and its Bouc-Wen model. Default: ``model`` itself. A robustness
+        sweep passes the nominal model here and the perturbed one as ``model``.
 
     Returns
     -------
@@ -201,12 +209,13 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
     if K.ninputs != 3 or K.noutputs != 3:
         raise ParameterError(f"K: expected a 3x3 controller, got {K.noutputs}x{K.ninputs}")
     m = model
+    mc = model if controller_model is None else controller_model
     d = sim.Diagram(dt)
-    gc, gz = m.sensor_gain, m.current_gain
+    gc, gz = mc.sensor_gain, mc.current_gain
     if pos_ref is None:
         pos_ref = np.zeros(2)
     if current_ref is None:
-        current_ref = m.i_p
+        current_ref = mc.i_p
     pref = d.add(sim.Source(pos_ref, "pos_ref", width=2, unit="m"))
     iref = d.add(sim.Source(current_ref, "i_ref", unit="A"))
     zs = d.add(sim.Source(surface, "z_S", unit="m"))
@@ -222,19 +231,24 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
     kb = d.add(sim.LTI(K, "K", unit="V"))
     d.connect(err.output, kb.input)
     u_all = d.add(sim.Gain(np.eye(3), "u", unit="V"))  # probe point of the amplifier inputs
+    u_out = u_all.output
+    if delay > 0:
+        lag = d.add(sim.Delay(delay, "loop_delay", width=3, unit="V"))
+        d.connect(u_all.output, lag.input)
+        u_out = lag.output
     pos = {}
     for i, a in enumerate("xy"):
         amp = d.add(sim.LTI(m.amplifier(), f"amp_{a}", unit="V"))
         if m.compensator == "amplifier":
-            gv = m.table1.amp_gain
+            gv = mc.table1.amp_gain
             pre = d.add(sim.Gain(gv, f"ff_in_{a}", unit="V"))
-            ff = d.add(sim.Hysteresis(BoucWenCompensator(m.hysteresis), f"ff_{a}", unit="V"))
+            ff = d.add(sim.Hysteresis(BoucWenCompensator(mc.hysteresis), f"ff_{a}", unit="V"))
             post = d.add(sim.Gain(1.0 / gv, f"ff_out_{a}", unit="V"))
             d.connect(kb.output[i], pre.input)
             d.connect(pre.output, ff.input)
             d.connect(ff.output, post.input)
             d.connect(post.output, u_all.input[i])
-        d.connect(u_all.output[i], amp.input)
+        d.connect(u_out[i], amp.input)
         bw = d.add(sim.BoucWen(m.hysteresis, f"bw_{a}", unit="V"))
         d.connect(amp.output, bw.input)
         if m.compensator == "literal":
@@ -258,7 +272,7 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
         d.probe(pz.output, f"z_{a}p")
     ampz = d.add(sim.LTI(m.amplifier(), "amp_z", unit="V"))
     d.connect(kb.output[2], u_all.input[2])
-    d.connect(u_all.output[2], ampz.input)
+    d.connect(u_out[2], ampz.input)
     pzz = d.add(sim.LTI(m.z_piezo(), "piezo_z", unit="m"))
     d.connect(ampz.output, pzz.input)
     cc = m.cross_coupling()

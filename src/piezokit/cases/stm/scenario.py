@@ -193,8 +193,27 @@ def _speed(traj) -> float:
     return float(getattr(traj, "sweep_speed", 20e-6))
 
 
-def simulate(sc: Scenario, *, duration: float | None = None) -> StmRun:
-    """Design (cached), build and simulate one scenario; ``duration`` overrides the scan time."""
+def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | None = None,
+             delay: float = 0.0) -> StmRun:
+    """Design (cached), build and simulate one scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario; its plant readings give the nominal model the controllers are designed
+        for and that the controller side (references, feedforward) uses.
+    duration : float, optional
+        Overrides the scan time (s).
+    plant : StmModel, optional
+        The true plant, when it differs from the nominal one (a robustness sweep); the
+        metrics (current band around the nominal set-point) are unchanged in meaning.
+    delay : float
+        Loop delay (s, whole plant steps) before the amplifiers; 0 = none.
+
+    Returns
+    -------
+    StmRun
+    """
     kind, coupled = CASES[sc.case]
     mdl = sc.plant.model(coupled)
     ds = designs(sc.plant.coupling, sc.plant.frequency_unit)
@@ -216,7 +235,8 @@ def simulate(sc: Scenario, *, duration: float | None = None) -> StmRun:
         zs = (lambda t: surf.height(*traj.reference(t - ts)))
     from piezokit.cases.stm.model import build_diagram
 
-    d = build_diagram(mdl, ds.controller(kind), sc.sim.dt, surface=zs, pos_ref=pos_ref)
+    d = build_diagram(mdl if plant is None else plant, ds.controller(kind), sc.sim.dt, surface=zs,
+                      pos_ref=pos_ref, delay=delay, controller_model=mdl)
     res = d.build().simulate(ts + t_scan, seed=sc.sim.seed, log_every=sc.sim.log_every)
     win = res.time >= ts - 1e-12
     m = scan_metrics(res, win, traj, mdl)
@@ -284,13 +304,27 @@ def topography(run: StmRun, pixels: int):
     return {"height": height, "height_levelled": levelled, "u_z": effort}, grid
 
 
-def run(sc: Scenario, out_dir: Path) -> RunSummary:
-    """Simulate the scenario and write the run folder."""
+def run(sc: Scenario, out_dir: Path, *, plant: StmModel | None = None, delay: float = 0.0) -> RunSummary:
+    """Simulate the scenario and write the run folder.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    out_dir : Path
+        The run folder.
+    plant, delay
+        A true plant and a loop delay differing from the nominal ones (see :func:`simulate`).
+
+    Returns
+    -------
+    RunSummary
+    """
     from piezokit.cases.stm import report as R
     from piezokit.io.gwy import save_gwy
 
     t0 = time.perf_counter()
-    r = simulate(sc)
+    r = simulate(sc, plant=plant, delay=delay)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     imgs, grid = topography(r, sc.image.pixels)

@@ -1,0 +1,240 @@
+"""What a sweep varies, per case model: a frozen *target* dataclass and how to evaluate it.
+
+A sample is the case's base target with dotted-path overrides (:func:`override`), checked by
+the dataclasses' own validation. A case adapter gives the base target of a scenario, the
+metrics it can report, and runs a target (metrics only, or a full run folder for the worst
+sample). The per-sample diagram is built by the case's own builder
+(:func:`piezokit.cases.stm.model.build_diagram`): the engine compiles one numba kernel for
+all diagrams, so a new diagram per sample costs its Python-level build only, no compilation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+
+from piezokit import _validate as V
+from piezokit.errors import ParameterError, ScenarioError
+
+
+def override(obj, path: str, value, where: str, *, relative: bool = False):
+    """A copy of the frozen dataclass ``obj`` with the field at dotted ``path`` set to ``value``.
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        Frozen dataclass (nested dataclasses are sections).
+    path : str
+        Dotted field path, e.g. ``scenario.sim.seed``.
+    value : number, str or bool
+        New value; with ``relative`` a factor on the current (float) value.
+    where : str
+        Key named in error messages.
+    relative : bool
+        Multiply the current value by ``value``.
+
+    Returns
+    -------
+    dataclass instance
+
+    Raises
+    ------
+    ScenarioError
+        Unknown field, a section given a value, a wrong type, or a value the dataclass's
+        validation rejects (one line naming ``where``).
+    """
+    from piezokit.scenarios import _tname, _type_ok
+
+    head, _, rest = path.partition(".")
+    names = [f.name for f in dataclasses.fields(obj)]
+    if head not in names:
+        raise ScenarioError(f"{where}: unknown field {head!r} of {type(obj).__name__}; valid: {', '.join(names)}")
+    cur = getattr(obj, head)
+    if rest:
+        if not dataclasses.is_dataclass(cur):
+            raise ScenarioError(f"{where}: {head!r} is a value, not a section with field {rest!r}")
+        new = override(cur, rest, value, where, relative=relative)
+    elif dataclasses.is_dataclass(cur):
+        raise ScenarioError(f"{where}: {head!r} is a section; name one of its fields "
+                            f"({', '.join(f.name for f in dataclasses.fields(cur))})")
+    else:
+        tp = typing.get_type_hints(type(obj))[head]
+        if relative:
+            if tp is not float:
+                raise ScenarioError(f"{where}: relative = true needs a number field, {head!r} is {_tname(tp)}")
+            new = float(cur) * float(value)
+        elif tp is float and _type_ok(value, tp):
+            new = float(value)
+        elif tp is int and isinstance(value, float) and value.is_integer():
+            new = int(value)          # a seed or a count read back from a float column
+        elif _type_ok(value, tp):
+            new = value
+        else:
+            raise ScenarioError(f"{where}: expected {_tname(tp)}, got {type(value).__name__} {value!r}")
+    try:
+        return dataclasses.replace(obj, **{head: new})
+    except ParameterError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class StmTarget:
+    """What an STM sweep sample varies.
+
+    Attributes
+    ----------
+    scenario : piezokit.cases.stm.scenario.Scenario
+        The scenario (paths ``scenario.<section>.<field>``); its plant readings are the
+        nominal model the controllers are designed for.
+    table1 : piezokit.design.plants.StmParams
+        Table 1 of the *true* plant (paths ``table1.<field>``; units of :class:`StmParams`).
+    delay : float
+        Loop delay before the amplifiers (s), rounded to whole plant steps when run.
+    """
+
+    scenario: object
+    table1: object
+    delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        V.nonnegative("delay", self.delay)
+
+
+class StmCase:
+    """Sweep adapter of the ``stm`` scenario model (:mod:`piezokit.cases.stm.scenario`)."""
+
+    name = "stm"
+
+    @property
+    def metrics(self) -> dict:
+        """Numeric metrics a sample reports: key -> (description, unit)."""
+        from piezokit.cases.stm.scenario import METRICS
+
+        out = {k: v for k, v in METRICS.items() if k not in ("trajectory", "case", "image_correlation")}
+        out["loop_delay_s"] = ("loop delay applied (whole plant steps)", "s")
+        return out
+
+    #: Metrics for which the smallest value is the worst; for the others the largest is.
+    lower_is_worse = frozenset({"in_band"})
+
+    def base(self, scenario) -> StmTarget:
+        """The nominal target of ``scenario`` (true plant = Table 1, no delay).
+
+        Parameters
+        ----------
+        scenario : piezokit.cases.stm.scenario.Scenario
+
+        Returns
+        -------
+        StmTarget
+        """
+        from piezokit.design.plants import StmParams
+
+        return StmTarget(scenario=scenario, table1=StmParams(), delay=0.0)
+
+    def _plant(self, t: StmTarget):
+        from piezokit.cases.stm.scenario import CASES
+
+        sc = t.scenario
+        nominal = sc.plant.model(CASES[sc.case][1])
+        steps = round(t.delay / sc.sim.dt)
+        return dataclasses.replace(nominal, table1=t.table1), steps * sc.sim.dt
+
+    def evaluate(self, t: StmTarget) -> dict:
+        """Simulate the target; its metrics (:attr:`metrics`).
+
+        Parameters
+        ----------
+        t : StmTarget
+
+        Returns
+        -------
+        dict
+        """
+        from piezokit.cases.stm.scenario import simulate
+
+        plant, delay = self._plant(t)
+        r = simulate(t.scenario, plant=plant, delay=delay)
+        m = dict(r.metrics)
+        m["loop_delay_s"] = delay
+        return m
+
+    def rerun(self, t: StmTarget, out_dir: Path):
+        """Run the target with full signals and figures into the run folder ``out_dir``.
+
+        Parameters
+        ----------
+        t : StmTarget
+        out_dir : Path
+
+        Returns
+        -------
+        piezokit.cases.runfolder.RunSummary
+        """
+        from piezokit.cases.stm.scenario import run
+
+        plant, delay = self._plant(t)
+        return run(t.scenario, Path(out_dir), plant=plant, delay=delay)
+
+
+#: Scenario model -> sweep adapter.
+CASES = {"stm": StmCase()}
+
+
+def adapter_for(model: str):
+    """The sweep adapter of a scenario model.
+
+    Parameters
+    ----------
+    model : str
+        The scenario's ``model`` key.
+
+    Returns
+    -------
+    StmCase
+        (or another adapter of :data:`CASES`)
+
+    Raises
+    ------
+    ScenarioError
+        No adapter for that model.
+    """
+    if model not in CASES:
+        raise ScenarioError(f"scenario: model {model!r} cannot be swept yet; sweeps support {', '.join(CASES)}")
+    return CASES[model]
+
+
+def resolve(base, fixed: dict, variant: tuple[str, dict], values: dict, relative: frozenset):
+    """The target of one (sample, variant): ``base`` with ``[set]``, the variant, then the sample.
+
+    Parameters
+    ----------
+    base : dataclass instance
+        The adapter's base target.
+    fixed : dict
+        ``[set]`` path -> value.
+    variant : (str, dict)
+        Variant name and its path -> value.
+    values : dict
+        The sample's path -> value.
+    relative : frozenset
+        Paths whose value is a factor on the nominal value.
+
+    Returns
+    -------
+    dataclass instance
+    """
+    t = base
+    for p, v in fixed.items():
+        t = override(t, p, v, f"set.{p}")
+    name, over = variant
+    for p, v in over.items():
+        t = override(t, p, v, f"variants.{name}.{p}")
+    for p, v in values.items():
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ScenarioError(f"parameters.{p}: drew a non-finite value {v}")
+        t = override(t, p, v, f"parameters.{p}", relative=p in relative)
+    return t
