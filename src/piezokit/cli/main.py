@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "piezokit.cli.design",
     "piezokit.cli.reproduce",
     "piezokit.cli.export",
+    "piezokit.cli.sweep",
 )
 
 for _name in COMMAND_MODULES:

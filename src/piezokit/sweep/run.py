@@ -10,6 +10,7 @@ a row with ``status = "failed"`` and its reason.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -115,15 +116,34 @@ def prepare(spec: SweepSpec, adapter=None) -> SweepPlan:
     first = sample_values(spec, [0])[0]
     nominal = {p: (1.0 if p in spec.relative_paths() else v) for p, v in first.items()}
     for v in spec.variants:   # every path and type checked now, with one-line errors
-        plan.target(nominal, v)
+        ad.check(plan.target(nominal, v))
     return plan
+
+
+#: Process id whose BLAS pools are pinned to one thread (see :func:`_one_blas_thread`).
+_PINNED = {"pid": None}
+
+
+def _one_blas_thread() -> None:
+    """Pin this process's BLAS/OpenMP pools to one thread, once per process.
+
+    Linear algebra with another number of threads sums in another order; a sample run in the
+    main process, a loky worker or a Dask worker would then differ in the last bits, which a
+    diverging sample amplifies. With one thread everywhere a sample gives the same numbers on
+    every backend (and the workers do not oversubscribe the cores).
+    """
+    from threadpoolctl import threadpool_limits
+
+    if _PINNED["pid"] != os.getpid():
+        threadpool_limits(limits=1)
+        _PINNED["pid"] = os.getpid()
 
 
 def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500]
 
 
-def run_task(adapter, base, fixed: dict, variant: tuple, values: dict, relative: frozenset,
+def run_task(adapter, base, fixed: dict, variant: tuple, values: dict, relative: tuple,
              metrics: tuple, sample: int) -> dict:
     """Evaluate one (sample, variant) and return its row (runs in a worker).
 
@@ -142,6 +162,7 @@ def run_task(adapter, base, fixed: dict, variant: tuple, values: dict, relative:
         Column -> value; ``status`` is ``"failed"`` with a ``reason`` when the sample could
         not be evaluated or gave a non-finite metric.
     """
+    _one_blas_thread()
     t0 = time.perf_counter()
     row = {"sample": int(sample), "variant": variant[0], "status": "ok", "reason": ""}
     row.update({p: float(v) for p, v in values.items()})
@@ -241,6 +262,20 @@ class _Backend:
         return False
 
 
+@contextlib.contextmanager
+def _pinned_here():
+    """One BLAS thread in this process while the sweep runs (tasks run here when workers = 1)."""
+    from threadpoolctl import threadpool_limits
+
+    before = _PINNED["pid"]
+    with threadpool_limits(limits=1):
+        _PINNED["pid"] = os.getpid()
+        try:
+            yield
+        finally:
+            _PINNED["pid"] = before
+
+
 def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str = "loky",
               address: str | None = None, resume: bool = False, overwrite: bool = False,
               progress: bool = True, flush_seconds: float = 1.0, flush_rows: int = 64,
@@ -295,7 +330,9 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str 
     done = store.done()
     todo = [(i, v) for i in range(spec.samples) for v in spec.variants if (i, v) not in done]
     values = dict(zip(sorted({i for i, _ in todo}), sample_values(spec, sorted({i for i, _ in todo}))))
-    rel = spec.relative_paths()
+    # a tuple, not a frozenset: joblib's dask backend scatters the members of a set argument
+    # and hands the task Futures instead of the strings (seen with joblib 1.5, distributed 2026.11)
+    rel = tuple(sorted(spec.relative_paths()))
     new = 0
     buffer: list = []
     last = time.perf_counter()
@@ -305,7 +342,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str 
         task = bar.add_task("sweep", total=len(todo))
         try:
             if todo:
-                with be:
+                with be, _pinned_here():
                     par = joblib.Parallel(return_as="generator_unordered")
                     gen = par(joblib.delayed(run_task)(plan.adapter, plan.base, spec.fixed,
                                                        (v, spec.variants[v]), values[i], rel, spec.metrics, i)

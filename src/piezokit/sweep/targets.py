@@ -16,6 +16,8 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from piezokit import _validate as V
 from piezokit.errors import ParameterError, ScenarioError
 
@@ -81,6 +83,60 @@ def override(obj, path: str, value, where: str, *, relative: bool = False):
 
 
 @dataclass(frozen=True)
+class Controllers:
+    """The nominal STM controllers as plain matrices, the form shipped to workers.
+
+    python-control systems hold closures that plain pickle refuses; matrices travel bit for bit
+    with any serializer (loky's cloudpickle, Dask's).
+
+    Attributes
+    ----------
+    siso, mimo : tuple of np.ndarray
+        (A, B, C, D) of the block-diagonal SISO and of the MIMO controller.
+    coupling, frequency_unit : str
+        The design readings.
+    """
+
+    siso: tuple
+    mimo: tuple
+    coupling: str
+    frequency_unit: str
+
+    @classmethod
+    def of(cls, designs) -> "Controllers":
+        """From :class:`piezokit.cases.stm.designs.StmDesigns`.
+
+        Parameters
+        ----------
+        designs : StmDesigns
+
+        Returns
+        -------
+        Controllers
+        """
+        def mats(k):
+            return tuple(np.array(m, dtype=float, order="C") for m in (k.A, k.B, k.C, k.D))
+
+        return cls(mats(designs.controller("siso")), mats(designs.controller("mimo")),
+                   designs.coupling, designs.frequency_unit)
+
+    def controller(self, kind: str):
+        """The 3×3 controller of ``kind`` (``"siso"`` or ``"mimo"``) as a python-control system.
+
+        Parameters
+        ----------
+        kind : str
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        import control
+
+        return control.ss(*(self.mimo if kind == "mimo" else self.siso))
+
+
+@dataclass(frozen=True)
 class StmTarget:
     """What an STM sweep sample varies.
 
@@ -93,11 +149,15 @@ class StmTarget:
         Table 1 of the *true* plant (paths ``table1.<field>``; units of :class:`StmParams`).
     delay : float
         Loop delay before the amplifiers (s), rounded to whole plant steps when run.
+    controllers : Controllers or None
+        The nominal designs, synthesized once in the main process and shipped to the workers
+        (None: each process synthesizes its own).
     """
 
     scenario: object
     table1: object
     delay: float = 0.0
+    controllers: object = None
 
     def __post_init__(self) -> None:
         V.nonnegative("delay", self.delay)
@@ -131,9 +191,11 @@ class StmCase:
         -------
         StmTarget
         """
+        from piezokit.cases.stm.designs import designs
         from piezokit.design.plants import StmParams
 
-        return StmTarget(scenario=scenario, table1=StmParams(), delay=0.0)
+        ds = designs(scenario.plant.coupling, scenario.plant.frequency_unit)
+        return StmTarget(scenario=scenario, table1=StmParams(), delay=0.0, controllers=Controllers.of(ds))
 
     def _plant(self, t: StmTarget):
         from piezokit.cases.stm.scenario import CASES
@@ -142,6 +204,23 @@ class StmCase:
         nominal = sc.plant.model(CASES[sc.case][1])
         steps = round(t.delay / sc.sim.dt)
         return dataclasses.replace(nominal, table1=t.table1), steps * sc.sim.dt
+
+    def check(self, t: StmTarget) -> None:
+        """Refuse a target whose design readings differ from its shipped designs.
+
+        Parameters
+        ----------
+        t : StmTarget
+
+        Raises
+        ------
+        ScenarioError
+            ``scenario.plant.coupling`` or ``frequency_unit`` was changed by the sweep.
+        """
+        if t.controllers is not None and (t.controllers.coupling, t.controllers.frequency_unit) != (
+                t.scenario.plant.coupling, t.scenario.plant.frequency_unit):
+            raise ScenarioError("scenario.plant: coupling and frequency_unit are design readings; "
+                                "set them in the scenario file, not in the sweep")
 
     def evaluate(self, t: StmTarget) -> dict:
         """Simulate the target; its metrics (:attr:`metrics`).
@@ -157,7 +236,8 @@ class StmCase:
         from piezokit.cases.stm.scenario import simulate
 
         plant, delay = self._plant(t)
-        r = simulate(t.scenario, plant=plant, delay=delay)
+        self.check(t)
+        r = simulate(t.scenario, plant=plant, delay=delay, controllers=t.controllers)
         m = dict(r.metrics)
         m["loop_delay_s"] = delay
         return m
@@ -177,7 +257,7 @@ class StmCase:
         from piezokit.cases.stm.scenario import run
 
         plant, delay = self._plant(t)
-        return run(t.scenario, Path(out_dir), plant=plant, delay=delay)
+        return run(t.scenario, Path(out_dir), plant=plant, delay=delay, controllers=t.controllers)
 
 
 #: Scenario model -> sweep adapter.
@@ -207,7 +287,7 @@ def adapter_for(model: str):
     return CASES[model]
 
 
-def resolve(base, fixed: dict, variant: tuple[str, dict], values: dict, relative: frozenset):
+def resolve(base, fixed: dict, variant: tuple[str, dict], values: dict, relative):
     """The target of one (sample, variant): ``base`` with ``[set]``, the variant, then the sample.
 
     Parameters
@@ -220,7 +300,7 @@ def resolve(base, fixed: dict, variant: tuple[str, dict], values: dict, relative
         Variant name and its path -> value.
     values : dict
         The sample's path -> value.
-    relative : frozenset
+    relative : collection of str
         Paths whose value is a factor on the nominal value.
 
     Returns

@@ -194,7 +194,7 @@ def _speed(traj) -> float:
 
 
 def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | None = None,
-             delay: float = 0.0) -> StmRun:
+             delay: float = 0.0, controllers=None) -> StmRun:
     """Design (cached), build and simulate one scenario.
 
     Parameters
@@ -209,6 +209,11 @@ def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | N
         metrics (current band around the nominal set-point) are unchanged in meaning.
     delay : float
         Loop delay (s, whole plant steps) before the amplifiers; 0 = none.
+    controllers : StmDesigns, optional
+        The designs to use (default: :func:`~piezokit.cases.stm.designs.designs` of the
+        scenario's readings, cached per process). A sweep synthesizes them once and ships the
+        same controllers to every worker: a synthesis redone in another process with another
+        number of BLAS threads can differ in the last bits, which a bisection on γ amplifies.
 
     Returns
     -------
@@ -216,7 +221,7 @@ def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | N
     """
     kind, coupled = CASES[sc.case]
     mdl = sc.plant.model(coupled)
-    ds = designs(sc.plant.coupling, sc.plant.frequency_unit)
+    ds = controllers if controllers is not None else designs(sc.plant.coupling, sc.plant.frequency_unit)
     traj = sc.scan.trajectory(sc.trajectory)
     t_scan = duration or sc.sim.duration or traj.duration
     ts = sc.sim.settle
@@ -304,7 +309,8 @@ def topography(run: StmRun, pixels: int):
     return {"height": height, "height_levelled": levelled, "u_z": effort}, grid
 
 
-def run(sc: Scenario, out_dir: Path, *, plant: StmModel | None = None, delay: float = 0.0) -> RunSummary:
+def run(sc: Scenario, out_dir: Path, *, plant: StmModel | None = None, delay: float = 0.0,
+        controllers=None) -> RunSummary:
     """Simulate the scenario and write the run folder.
 
     Parameters
@@ -313,8 +319,9 @@ def run(sc: Scenario, out_dir: Path, *, plant: StmModel | None = None, delay: fl
         The scenario.
     out_dir : Path
         The run folder.
-    plant, delay
-        A true plant and a loop delay differing from the nominal ones (see :func:`simulate`).
+    plant, delay, controllers
+        A true plant and a loop delay differing from the nominal ones, given designs (see
+        :func:`simulate`).
 
     Returns
     -------
@@ -324,7 +331,7 @@ def run(sc: Scenario, out_dir: Path, *, plant: StmModel | None = None, delay: fl
     from piezokit.io.gwy import save_gwy
 
     t0 = time.perf_counter()
-    r = simulate(sc, plant=plant, delay=delay)
+    r = simulate(sc, plant=plant, delay=delay, controllers=controllers)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     imgs, grid = topography(r, sc.image.pixels)
