@@ -220,8 +220,11 @@ def write_report(plan, table, out_dir: Path, *, rerun_worst: bool = True) -> Pat
             target = plan.target(vals, w.variant)
             import shutil
 
+            from piezokit.sweep.run import _pinned_here
+
             shutil.rmtree(out_dir / "worst", ignore_errors=True)
-            summary = ad.rerun(target, out_dir / "worst")
+            with _pinned_here():   # one BLAS thread, as the sample ran: the same numbers
+                summary = ad.rerun(target, out_dir / "worst")
             sections.append((f"Worst sample ({spec.worst_by})",
                              f"Sample {w.worst_sample} under {w.variant}: {spec.worst_by} = {w.worst:.4g} "
                              f"{info[spec.worst_by][1]}; re-run (same seed and parameters) with full signals "

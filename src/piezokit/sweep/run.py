@@ -113,10 +113,15 @@ def prepare(spec: SweepSpec, adapter=None) -> SweepPlan:
     if clash:
         raise ScenarioError(f"parameters: {sorted(clash)[0]!r} is also a result column name")
     plan = SweepPlan(spec=spec, label=label, adapter=ad, base=ad.base(sc))
+    from piezokit.sweep.targets import override
+
     first = sample_values(spec, [0])[0]
-    nominal = {p: (1.0 if p in spec.relative_paths() else v) for p, v in first.items()}
+    rel = spec.relative_paths()
     for v in spec.variants:   # every path and type checked now, with one-line errors
-        ad.check(plan.target(nominal, v))
+        t = plan.target({}, v)
+        ad.check(t)
+        for p, x in first.items():   # paths and types only: a drawn value may be rejected per sample
+            override(t, p, x, f"parameters.{p}", relative=p in rel, validate=False)
     return plan
 
 
@@ -279,7 +284,7 @@ def _pinned_here():
 def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str = "loky",
               address: str | None = None, resume: bool = False, overwrite: bool = False,
               progress: bool = True, flush_seconds: float = 1.0, flush_rows: int = 64,
-              adapter=None) -> SweepOutcome:
+              batch_size: int | str = 1, adapter=None) -> SweepOutcome:
     """Run every (sample, variant) of ``spec`` not yet in ``out_dir`` and append the rows.
 
     Parameters
@@ -301,6 +306,10 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str 
         Show a progress bar with an ETA (rich, on stderr).
     flush_seconds, flush_rows : float, int
         Append finished rows at least this often.
+    batch_size : int or "auto"
+        Tasks per joblib batch. 1 (default): a row comes back as soon as its sample is done,
+        so an interruption loses only the samples running; joblib's ``"auto"`` groups fast
+        tasks and returns a group's rows together.
     adapter : object, optional
         Case adapter instead of the scenario model's (benchmarks, tests).
 
@@ -343,7 +352,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str 
         try:
             if todo:
                 with be, _pinned_here():
-                    par = joblib.Parallel(return_as="generator_unordered")
+                    par = joblib.Parallel(return_as="generator_unordered", batch_size=batch_size)
                     gen = par(joblib.delayed(run_task)(plan.adapter, plan.base, spec.fixed,
                                                        (v, spec.variants[v]), values[i], rel, spec.metrics, i)
                               for i, v in todo)

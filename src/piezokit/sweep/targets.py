@@ -22,7 +22,25 @@ from piezokit import _validate as V
 from piezokit.errors import ParameterError, ScenarioError
 
 
-def override(obj, path: str, value, where: str, *, relative: bool = False):
+def _coerce(obj, head: str, cur, value, where: str, relative: bool):
+    """The value stored in field ``head`` of ``obj`` for ``value`` (type-checked)."""
+    from piezokit.scenarios import _tname, _type_ok
+
+    tp = typing.get_type_hints(type(obj))[head]
+    if relative:
+        if tp is not float:
+            raise ScenarioError(f"{where}: relative = true needs a number field, {head!r} is {_tname(tp)}")
+        return float(cur) * float(value)
+    if tp is float and _type_ok(value, tp):
+        return float(value)
+    if tp is int and isinstance(value, float) and value.is_integer():
+        return int(value)          # a seed or a count read back from a float column
+    if _type_ok(value, tp):
+        return value
+    raise ScenarioError(f"{where}: expected {_tname(tp)}, got {type(value).__name__} {value!r}")
+
+
+def override(obj, path: str, value, where: str, *, relative: bool = False, validate: bool = True):
     """A copy of the frozen dataclass ``obj`` with the field at dotted ``path`` set to ``value``.
 
     Parameters
@@ -37,6 +55,10 @@ def override(obj, path: str, value, where: str, *, relative: bool = False):
         Key named in error messages.
     relative : bool
         Multiply the current value by ``value``.
+    validate : bool
+        Build the copy (running the dataclasses' validation); False only checks the path and
+        the type, and returns ``obj`` unchanged (a sweep checks its paths before drawing
+        values that a sample may legitimately get rejected for).
 
     Returns
     -------
@@ -48,8 +70,6 @@ def override(obj, path: str, value, where: str, *, relative: bool = False):
         Unknown field, a section given a value, a wrong type, or a value the dataclass's
         validation rejects (one line naming ``where``).
     """
-    from piezokit.scenarios import _tname, _type_ok
-
     head, _, rest = path.partition(".")
     names = [f.name for f in dataclasses.fields(obj)]
     if head not in names:
@@ -58,24 +78,14 @@ def override(obj, path: str, value, where: str, *, relative: bool = False):
     if rest:
         if not dataclasses.is_dataclass(cur):
             raise ScenarioError(f"{where}: {head!r} is a value, not a section with field {rest!r}")
-        new = override(cur, rest, value, where, relative=relative)
+        new = override(cur, rest, value, where, relative=relative, validate=validate)
     elif dataclasses.is_dataclass(cur):
         raise ScenarioError(f"{where}: {head!r} is a section; name one of its fields "
                             f"({', '.join(f.name for f in dataclasses.fields(cur))})")
     else:
-        tp = typing.get_type_hints(type(obj))[head]
-        if relative:
-            if tp is not float:
-                raise ScenarioError(f"{where}: relative = true needs a number field, {head!r} is {_tname(tp)}")
-            new = float(cur) * float(value)
-        elif tp is float and _type_ok(value, tp):
-            new = float(value)
-        elif tp is int and isinstance(value, float) and value.is_integer():
-            new = int(value)          # a seed or a count read back from a float column
-        elif _type_ok(value, tp):
-            new = value
-        else:
-            raise ScenarioError(f"{where}: expected {_tname(tp)}, got {type(value).__name__} {value!r}")
+        new = _coerce(obj, head, cur, value, where, relative)
+    if not validate:
+        return obj
     try:
         return dataclasses.replace(obj, **{head: new})
     except ParameterError as exc:
