@@ -232,6 +232,23 @@ def test_fuzz_model_loader():
     case()
 
 
+@lru_cache(maxsize=None)
+def sweep_seeds() -> tuple[bytes, ...]:
+    return tuple(p.read_bytes() for p in sorted((ROOT / "examples" / "sweeps").glob("*.toml")))
+
+
+def test_fuzz_sweep_loader():
+    from piezokit.sweep import load, prepare
+
+    @FUZZ
+    @given(files(sweep_seeds(), text=True))
+    def case(raw):
+        with tempfile.TemporaryDirectory() as tmp:
+            check_loader(lambda p: prepare(load(p)), _write(tmp, "w.toml", raw))
+
+    case()
+
+
 @pytest.mark.parametrize("suffix", [".csv", ".h5", ".tdms"])
 def test_fuzz_data_loaders(suffix):
     from piezokit.io.data import load_data

@@ -91,7 +91,7 @@ def test_weight_samples_the_set_the_weight_covers():
     ({"a": {"dist": "weight", "gain_min": 1.2, "gain_max": 0.8}}, {}, "parameters.a.gain_max"),
     ({"a": {"dist": "weight", "gain_min": 0.8, "gain_max": 1.2, "delay_max": 1e-6}}, {}, "parameters.a.delay"),
     ({"a b": {"dist": "seed"}}, {}, "parameters: expected a dotted path"),
-    ({"a": {"dist": "seed"}}, {"samples": 0}, "samples: expected an integer >= 1"),
+    ({"a": {"dist": "seed"}}, {"samples": 0}, "samples: expected an integer from 1 to 10000000"),
     ({"a": {"dist": "seed"}}, {"worst_by": "sd_z_pA"}, "worst_by: expected one of the metrics"),
     ({"a": {"dist": "seed"}}, {"limits": {"sd_z_pA": {"max": 1}}}, "limits.sd_z_pA: expected one of the metrics"),
     ({"a": {"dist": "seed"}}, {"sample": 3}, "unknown key 'sample'"),

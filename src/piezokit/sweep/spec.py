@@ -46,6 +46,9 @@ import numpy as np
 
 from piezokit.errors import ScenarioError
 
+#: Largest number of samples of one sweep (the plan lists every task up front).
+MAX_SAMPLES = 10_000_000
+
 DISTRIBUTIONS = ("uniform", "normal", "lognormal", "grid", "integers", "seed", "weight")
 _KEYS = {  # dist -> (required keys, optional keys)
     "uniform": (("low", "high"), ("relative",)),
@@ -184,8 +187,8 @@ class SweepSpec:
         """The same sweep with ``n`` samples (the ``--samples`` option)."""
         from dataclasses import replace
 
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ScenarioError(f"--samples: expected an integer >= 1, got {n!r}")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SAMPLES:
+            raise ScenarioError(f"--samples: expected an integer from 1 to {MAX_SAMPLES}, got {n!r}")
         return replace(self, samples=n)
 
 
@@ -312,8 +315,8 @@ def from_dict(data: dict, where: str = "sweep file", source: str = "", base: Pat
     if base is not None and (sc.endswith(".toml") or "/" in sc) and not Path(sc).is_absolute():
         sc = str(base / sc)
     samples = data.get("samples", 100)
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ScenarioError(f"{where}: samples: expected an integer >= 1, got {samples!r}")
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_SAMPLES:
+        raise ScenarioError(f"{where}: samples: expected an integer from 1 to {MAX_SAMPLES}, got {samples!r}")
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"{where}: seed: expected an integer >= 0, got {seed!r}")
@@ -403,12 +406,15 @@ def sample_values(spec: SweepSpec, indices=None) -> list[dict]:
     list of dict
         Path -> value (relative values are factors, applied by the target).
     """
-    children = np.random.SeedSequence(spec.seed).spawn(spec.samples)
+    # child i of SeedSequence(seed).spawn(n), built directly (spawn(n) would hold n objects)
+    def child(i: int) -> np.random.SeedSequence:
+        return np.random.SeedSequence(spec.seed, spawn_key=(i,))
+
     grids = [p for p in spec.parameters if p.dist == "grid"]
     points = list(itertools.product(*(p.args["values"] for p in grids))) if grids else [()]
     out = []
     for i in (range(spec.samples) if indices is None else indices):
-        rng = np.random.default_rng(children[i])
+        rng = np.random.default_rng(child(i))
         point = dict(zip((p.path for p in grids), points[i % len(points)]))
         vals: dict = {}
         for p in spec.parameters:
