@@ -214,7 +214,8 @@ class StmModel:
 
 
 def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=0.0,
-                  pos_ref=None, current_ref=None) -> sim.Diagram:
+                  pos_ref=None, current_ref=None, delay: float = 0.0,
+                  controller_model: StmModel | None = None) -> sim.Diagram:
     """The closed-loop STM as a :class:`piezokit.sim.Diagram`.
 
     Parameters
@@ -232,6 +233,13 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
         are v_r = G_c · position.
     current_ref : callable, float or array, optional
         Reference current (A); i_p by default. v_zr = G_zc · current.
+    delay : float
+        Loop delay (s) between the amplifier inputs u and the amplifiers (DAC, electronics),
+        on the three axes; a whole number of plant steps; 0 (default) = none.
+    controller_model : StmModel, optional
+        The model the controller side believes in: the reference scalings G_c, G_zc and i_p,
+        the feedforward's G_v and its Bouc-Wen model. Default: ``model`` itself. A robustness
+        sweep passes the nominal model here and the perturbed one as ``model``.
 
     Returns
     -------
@@ -244,12 +252,13 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
     if K.ninputs != 3 or K.noutputs != 3:
         raise ParameterError(f"K: expected a 3x3 controller, got {K.noutputs}x{K.ninputs}")
     m = model
+    mc = model if controller_model is None else controller_model
     d = sim.Diagram(dt)
-    gc, gz = m.sensor_gain, m.current_gain
+    gc, gz = mc.sensor_gain, mc.current_gain
     if pos_ref is None:
         pos_ref = np.zeros(2)
     if current_ref is None:
-        current_ref = m.i_p
+        current_ref = mc.i_p
     pref = d.add(sim.Source(pos_ref, "pos_ref", width=2, unit="m"))
     iref = d.add(sim.Source(current_ref, "i_ref", unit="A"))
     zs = d.add(sim.Source(surface, "z_S", unit="m"))
@@ -270,14 +279,20 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
     kb = d.add(sim.LTI(K, "K", unit="V"))
     d.connect(err.output, kb.input)
     u_all = d.add(sim.Gain(np.eye(3), "u", unit="V"))  # probe point of the amplifier inputs
+    u_out = u_all.output
+    if delay > 0:
+        lag = d.add(sim.Delay(delay, "loop_delay", width=3, unit="V"))
+        d.connect(u_all.output, lag.input)
+        u_out = lag.output
     pos = {}
     for i, a in enumerate("xy"):
         amp = d.add(sim.LTI(m.amplifier(), f"amp_{a}", unit="V"))
-        gv, gh = m.table1.amp_gain, m.hysteresis.gain
+        gv, gh = mc.table1.amp_gain, mc.hysteresis.gain
         if m.compensator == "amplifier":
             # eq 16 at the amplifier output, its Bouc-Wen model driven by a copy of the amplifier
-            amp_m = d.add(sim.LTI(m.amplifier(), f"ff_amp_{a}", unit="V"))
-            bw_m = d.add(sim.BoucWen(m.hysteresis, f"ff_bw_{a}", unit="V"))
+            # (the controller side's nominal model mc: a swept plant does not change the compensator)
+            amp_m = d.add(sim.LTI(mc.amplifier(), f"ff_amp_{a}", unit="V"))
+            bw_m = d.add(sim.BoucWen(mc.hysteresis, f"ff_bw_{a}", unit="V"))
             xh_m = d.add(sim.Sum("+-", f"ff_xh_{a}", unit="V"))       # x̂_h = G_h v̂ − BW(v̂)
             ghv_m = d.add(sim.Gain(gh, f"ff_ghv_{a}", unit="V"))
             ffs = d.add(sim.Sum("++", f"ff_sum_{a}", unit="V"))
@@ -290,7 +305,7 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
             d.connect(bw_m.output, xh_m.inputs[1])
             d.connect(kb.output[i], gub.input)
             if m.compensator_lead > 0:   # (s + a)/(a (1 + s/b)): undoes the amplifier lag up to b
-                aa = m.w(m.table1.amp_bw)
+                aa = mc.w(mc.table1.amp_bw)
                 bb = m.compensator_lead * aa
                 lead = d.add(sim.LTI(control.tf([1.0 / aa, 1.0], [1.0 / bb, 1.0]), f"ff_lead_{a}", unit="V"))
                 d.connect(xh_m.output, lead.input)
@@ -302,13 +317,13 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
             d.connect(post.output, u_all.input[i])
         elif m.compensator == "unfiltered":
             pre = d.add(sim.Gain(gv, f"ff_in_{a}", unit="V"))
-            ff = d.add(sim.Hysteresis(BoucWenCompensator(m.hysteresis), f"ff_{a}", unit="V"))
+            ff = d.add(sim.Hysteresis(BoucWenCompensator(mc.hysteresis), f"ff_{a}", unit="V"))
             post = d.add(sim.Gain(1.0 / gv, f"ff_out_{a}", unit="V"))
             d.connect(kb.output[i], pre.input)
             d.connect(pre.output, ff.input)
             d.connect(ff.output, post.input)
             d.connect(post.output, u_all.input[i])
-        d.connect(u_all.output[i], amp.input)
+        d.connect(u_out[i], amp.input)
         bw = d.add(sim.BoucWen(m.hysteresis, f"bw_{a}", unit="V"))
         d.connect(amp.output, bw.input)
         if m.compensator == "literal":
@@ -331,7 +346,7 @@ def build_diagram(model: StmModel, K: control.StateSpace, dt: float, *, surface=
         d.probe(pz.output, f"z_{a}p")
     ampz = d.add(sim.LTI(m.amplifier(), "amp_z", unit="V"))
     d.connect(kb.output[2], u_all.input[2])
-    d.connect(u_all.output[2], ampz.input)
+    d.connect(u_out[2], ampz.input)
     pzz = d.add(sim.LTI(m.z_piezo(), "piezo_z", unit="m"))
     d.connect(ampz.output, pzz.input)
     cc = m.cross_coupling()
