@@ -189,10 +189,54 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 if n_lti > 0:
                     m_lti = ip[po + 1]
                     nf_lti = ip[po + 3]
-                    _lti._la.gather(in_idx, io, ni, sig, su)
+                    na_lti = n_lti + no
+                    for j_lti in range(n_lti):
+                        sx[j_lti] = x[xo + j_lti]
+                    for j_lti in range(ni):
+                        sx[n_lti + j_lti] = sig[in_idx[io + j_lti]]
                     if nf_lti > 0:
-                        _lti._la.foh_increments(ip, po, nf_lti, m_lti, n_lti + no, xo, x, su, src_off, src_data, out_len, k + 1 - k0)
-                    _lti._la.update_ranges(fp, fo, n_lti, n_lti + no, m_lti + nf_lti, x, xo, su, sx, ip, po + 4 + 4 * nf_lti)
+                        xp_lti = xo + na_lti
+                        started_lti = x[xp_lti + nf_lti] != 0.0
+                        row_next_lti = k + 1 - k0
+                        for i_lti in range(nf_lti):
+                            e_lti = po + 4 + 4 * i_lti
+                            wj_lti = sx[n_lti + ip[e_lti]]
+                            if ip[e_lti + 1] == 2:
+                                sb_lti = ip[e_lti + 2]
+                                d_lti = src_data[src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + 3]] - wj_lti
+                            else:
+                                d_lti = wj_lti - x[xp_lti + i_lti] if started_lti else 0.0
+                                x[xp_lti + i_lti] = wj_lti
+                            sx[n_lti + m_lti + i_lti] = d_lti
+                        x[xp_lti + nf_lti] = 1.0
+                    e0_lti = po + 4 + 4 * nf_lti
+                    nb_lti = ip[e0_lti]
+                    upc_lti = _lti.np.uint64(e0_lti + 2 + nb_lti)
+                    ufo_lti = _lti.np.uint64(fo)
+                    four_lti = _lti.np.uint64(4)
+                    for blk_lti in range(nb_lti):
+                        a0_lti = 0.0
+                        a1_lti = 0.0
+                        a2_lti = 0.0
+                        a3_lti = 0.0
+                        for t_lti in range(_lti.np.uint64(ip[e0_lti + 1 + blk_lti]), _lti.np.uint64(ip[e0_lti + 2 + blk_lti])):
+                            v_lti = sx[_lti.np.uint64(ip[upc_lti + t_lti])]
+                            f_lti = ufo_lti + four_lti * t_lti
+                            a0_lti += fp[f_lti] * v_lti
+                            a1_lti += fp[f_lti + _lti.np.uint64(1)] * v_lti
+                            a2_lti += fp[f_lti + _lti.np.uint64(2)] * v_lti
+                            a3_lti += fp[f_lti + _lti.np.uint64(3)] * v_lti
+                        r_lti = xo + 4 * blk_lti
+                        x[r_lti] = a0_lti
+                        if 4 * blk_lti + 4 <= na_lti:
+                            x[r_lti + 1] = a1_lti
+                            x[r_lti + 2] = a2_lti
+                            x[r_lti + 3] = a3_lti
+                        else:
+                            if 4 * blk_lti + 1 < na_lti:
+                                x[r_lti + 1] = a1_lti
+                            if 4 * blk_lti + 2 < na_lti:
+                                x[r_lti + 2] = a2_lti
             elif kd == 8:  # delay
                 nd_delay = ip[po]
                 pos_delay = int(x[xo])

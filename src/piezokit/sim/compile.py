@@ -264,7 +264,7 @@ class CompiledDiagram:
         max_in = int(self.in_len.max()) if len(self.in_len) else 0
         max_x = int(self.x_len.max()) if len(self.x_len) else 0
         scratch_u = np.zeros(2 * max(max_in, 1))
-        scratch_x = np.zeros(max(max_x, 1))
+        scratch_x = np.zeros(max_x + 2 * max(max_in, 1) + 1)  # a linear group's [x; w; δ]
         src_off = np.zeros(len(self.kind), np.int64)
         src_len = np.zeros(len(self.kind), np.int64)
         from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)

@@ -308,15 +308,30 @@ def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-def _ranges(cols: np.ndarray, n: int) -> list[int]:
-    """Per column c of ``cols`` (rows: n states, then outputs), the row ranges holding its
-    nonzeros: [state lo, state hi, output lo, output hi] (empty ranges as lo = hi)."""
-    out: list[int] = []
-    for c in range(cols.shape[1]):
-        for lo, hi in ((0, n), (n, cols.shape[0])):
-            nz = np.flatnonzero(cols[lo:hi, c])
-            out += [lo + int(nz[0]), lo + int(nz[-1]) + 1] if len(nz) else [lo, lo]
-    return out
+#: Rows per block of the block-sparse layout of a group's update (:func:`_blocks`).
+BLOCK_ROWS = 4
+
+
+def _blocks(cols: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """Block-sparse layout of ``cols`` (na rows, nc columns): the rows in blocks of
+    :data:`BLOCK_ROWS` (the last one zero-padded), and per block the columns that hold a
+    nonzero in any of its rows. Returns the values (per block, per kept column, the block's
+    BLOCK_ROWS entries, contiguous) and the index list [nb, ptr (nb + 1 entries, into the
+    kept columns), column of each kept entry]. The skipped products are exact zeros, and
+    each row still sums its columns in ascending order, so the update equals the dense one."""
+    na, nc = cols.shape
+    r = BLOCK_ROWS
+    nb = -(-na // r)
+    pad = np.zeros((nb * r, nc))
+    pad[:na] = cols
+    vals, ptr, idx = [], [0], []
+    for blk in range(nb):
+        sub = pad[blk * r:(blk + 1) * r]
+        keep = np.flatnonzero(np.any(sub != 0, axis=0))
+        vals.append(np.ascontiguousarray(sub[:, keep].T).ravel())
+        idx += [int(c) for c in keep]
+        ptr.append(len(idx))
+    return (np.concatenate(vals) if vals else np.zeros(0)), [nb] + ptr + idx
 
 
 def _merge_linear(members, wires, needed, dt, held=frozenset()):
@@ -395,16 +410,16 @@ def _merge_linear(members, wires, needed, dt, held=frozenset()):
     a_aug = np.vstack([ad, c_plain @ ad])
     b_aug = np.vstack([bd, c_plain @ bd])
     g_aug = np.vstack([gd, c_plain @ gd])[:, [j for j, _ in foh_in]]
-    fp_main = np.concatenate([np.ascontiguousarray(a_aug.T).ravel(), np.ascontiguousarray(b_aug.T).ravel(),
-                              np.ascontiguousarray(g_aug.T).ravel()])
-    if nx == 0:  # a static group: its outputs all have feedthrough, or it has none
-        fp_main = np.zeros(0)
     nf = len(foh_in)
     # ip: [n, m, p, nf, then per FOH input (j, mode, producer unit, element) - the last two
-    # are filled in by the compiler]; state: [x, y_plain, previous inputs (nf), started flag]
-    cols = np.hstack([a_aug, b_aug, g_aug]) if nx else np.zeros((0, 0))
+    # are filled in by the compiler - then the block-sparse index of the update (_blocks)];
+    # state: [x, y_plain, previous inputs (nf), started flag]
+    if nx:
+        fp_main, blocks = _blocks(np.hstack([a_aug, b_aug, g_aug]))
+    else:  # a static group: its outputs all have feedthrough, or it has none
+        fp_main, blocks = np.zeros(0), [0, 0]
     ip = np.array([nx, m, len(plain), nf] + [v for j, mode in foh_in for v in (j, mode, -1, -1)]
-                  + _ranges(cols, nx), np.int64)
+                  + blocks, np.int64)
     main = Unit(name=label, members=mnames,
                 packed=Packed(kinds.LTI, fp_main, ip, np.zeros(nx + len(plain) + (nf + 1 if nf else 0)), False),
                 inputs=ext, outputs=[y_keys[i] for i in plain],

@@ -88,38 +88,3 @@ def foh_increments(ip, po, nf, m, na, xo, x, u, src_off, src_data, out_len, row_
             x[xp + i] = uj
         u[m + i] = d
     x[xp + nf] = 1.0
-
-
-
-@njit(cache=True, nogil=True)
-def update_ranges(fp, fo, n, na, mm, x, xo, u, xn, ip, ro):
-    """As :func:`update_aug` (with mm = m + nf input columns), skipping exact zeros: column c
-    of the transposed matrix touches only rows [ip[ro+4c], ip[ro+4c+1]) of the state and
-    [ip[ro+4c+2], ip[ro+4c+3]) of the outputs (a padded layout; the skipped products are
-    exact zeros, so the result is bit-identical to the dense update)."""
-    una = np.uint64(na)
-    uf = np.uint64(fo)
-    ux = np.uint64(xo)
-    ur = np.uint64(ro)
-    for i in range(una):
-        xn[i] = 0.0
-    for j in range(np.uint64(n)):
-        xj = x[ux + j]
-        base = uf + j * una
-        r = ur + np.uint64(4) * j
-        for i in range(np.uint64(ip[r]), np.uint64(ip[r + 1])):
-            xn[i] += fp[base + i] * xj
-        for i in range(np.uint64(ip[r + 2]), np.uint64(ip[r + 3])):
-            xn[i] += fp[base + i] * xj
-    b0 = uf + np.uint64(n) * una
-    r0 = ur + np.uint64(4) * np.uint64(n)
-    for j in range(np.uint64(mm)):
-        uj = u[j]
-        base = b0 + j * una
-        r = r0 + np.uint64(4) * j
-        for i in range(np.uint64(ip[r]), np.uint64(ip[r + 1])):
-            xn[i] += fp[base + i] * uj
-        for i in range(np.uint64(ip[r + 2]), np.uint64(ip[r + 3])):
-            xn[i] += fp[base + i] * uj
-    for i in range(una):
-        x[ux + i] = xn[i]

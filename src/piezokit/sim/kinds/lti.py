@@ -1,12 +1,14 @@
 """Continuous linear blocks (:class:`LTI` with dt = 0, :class:`Gain`, :class:`Sum`), merged at build
 time into groups (:func:`piezokit.sim.diagram._merge_linear`); this kind is a group's state.
 
-The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ`` is stored
-transposed: ``[A_d; C A_d]^T`` (n×(n+p)), ``[B_d; C B_d]^T`` (m×(n+p)), ``[G; C G]^T``
-(nf×(n+p)) for the nf first-order-hold inputs. The state holds ``[x; y]``, so the output phase
-is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then per column
-of the transposed matrices the nonzero row ranges (state lo, hi, output lo, hi)]: the update
-skips the exact zeros outside them (merged groups are mostly block-structured).
+The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ`` (δ: the
+increments of the nf first-order-hold inputs) is one matrix M of n+p rows and n+m+nf columns
+applied to z = [x; u; δ]. The state holds ``[x; y]``, so the output phase
+is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then the
+block-sparse index of the update: nb, ptr (nb + 1), kept columns]; fp holds, per block of 4
+rows, the 4 entries of each kept column (:func:`piezokit.sim.diagram._blocks`): the update
+skips the columns that are exact zeros in all 4 rows (merged groups are mostly
+block-structured: 36 % nonzeros in the 40-state loop).
 """
 
 from __future__ import annotations
@@ -140,12 +142,63 @@ def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
 @njit(cache=True)
 def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
-    """Advance the group's augmented state over the step."""
+    """Advance the group's augmented state over the step: [x; y] = M z with z = [x; w; δ],
+    M block-sparse (blocks of 4 rows, per block its nonzero columns, see
+    :func:`piezokit.sim.diagram._blocks`), written out here so that it compiles into the
+    kernel (a helper call passes every array as an exploded struct)."""
     n = ip[po]
     if n > 0:
         m = ip[po + 1]
         nf = ip[po + 3]
-        _la.gather(in_idx, io, ni, sig, su)
+        na = n + no
+        # z = [x; w; δ] in the scratch vector
+        for j in range(n):
+            sx[j] = x[xo + j]
+        for j in range(ni):
+            sx[n + j] = sig[in_idx[io + j]]
         if nf > 0:
-            _la.foh_increments(ip, po, nf, m, n + no, xo, x, su, src_off, src_data, out_len, k + 1 - k0)
-        _la.update_ranges(fp, fo, n, n + no, m + nf, x, xo, su, sx, ip, po + 4 + 4 * nf)
+            # δ of each first-order-hold input: read ahead (a source's next sample) or predicted
+            # (w_k - w_{k-1}, zero on the first step of a run from rest); the previous inputs
+            # and a started flag live after the augmented state, at x[xo + na:]
+            xp = xo + na
+            started = x[xp + nf] != 0.0
+            row_next = k + 1 - k0
+            for i in range(nf):
+                e = po + 4 + 4 * i
+                wj = sx[n + ip[e]]
+                if ip[e + 1] == 2:
+                    sb = ip[e + 2]
+                    d = src_data[src_off[sb] + row_next * out_len[sb] + ip[e + 3]] - wj
+                else:
+                    d = wj - x[xp + i] if started else 0.0
+                    x[xp + i] = wj
+                sx[n + m + i] = d
+            x[xp + nf] = 1.0
+        e0 = po + 4 + 4 * nf
+        nb = ip[e0]
+        upc = np.uint64(e0 + 2 + nb)
+        ufo = np.uint64(fo)
+        four = np.uint64(4)
+        for blk in range(nb):
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            for t in range(np.uint64(ip[e0 + 1 + blk]), np.uint64(ip[e0 + 2 + blk])):
+                v = sx[np.uint64(ip[upc + t])]
+                f = ufo + four * t
+                a0 += fp[f] * v
+                a1 += fp[f + np.uint64(1)] * v
+                a2 += fp[f + np.uint64(2)] * v
+                a3 += fp[f + np.uint64(3)] * v
+            r = xo + 4 * blk
+            x[r] = a0
+            if 4 * blk + 4 <= na:
+                x[r + 1] = a1
+                x[r + 2] = a2
+                x[r + 3] = a3
+            else:
+                if 4 * blk + 1 < na:
+                    x[r + 1] = a1
+                if 4 * blk + 2 < na:
+                    x[r + 2] = a2
