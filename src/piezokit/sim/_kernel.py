@@ -43,7 +43,7 @@ from piezokit.sim.kinds import tunneling as _tunneling
 
 
 @njit(cache=True, nogil=True)
-def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
+def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out_len,
         fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
         sig, probe_idx, log_every, log, scratch_u, scratch_x):
     """Run steps k0 <= k < k1. Returns (status, step, unit): status 0 ok, 1 non-finite output.
@@ -78,10 +78,31 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 for i_lti in range(no):
                     sig[so + i_lti] = x[xo + n_lti + i_lti]
             elif kd == 11:  # lti_view
-                n_lti_view = ip[po]
-                m_lti_view = ip[po + 1]
-                _lti_view._la.gather(in_idx, io, ni, sig, su)
-                _lti_view._la.output(fp, fo, n_lti_view, m_lti_view, no, x, xo, su, sig, so)
+                up_lti_view = _lti_view.np.uint64(no)
+                us_lti_view = _lti_view.np.uint64(so)
+                ux_lti_view = _lti_view.np.uint64(xo)
+                uc_lti_view = _lti_view.np.uint64(fo)
+                d0_lti_view = uc_lti_view + _lti_view.np.uint64(ip[po]) * up_lti_view
+                if no == 1:
+                    acc_lti_view = 0.0
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po])):
+                        acc_lti_view += fp[uc_lti_view + j_lti_view] * x[ux_lti_view + j_lti_view]
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po + 1])):
+                        acc_lti_view += fp[d0_lti_view + j_lti_view] * sig[in_idx[io + j_lti_view]]
+                    sig[us_lti_view] = acc_lti_view
+                else:
+                    for i_lti_view in range(up_lti_view):
+                        sig[us_lti_view + i_lti_view] = 0.0
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po])):
+                        xj_lti_view = x[ux_lti_view + j_lti_view]
+                        base_lti_view = uc_lti_view + j_lti_view * up_lti_view
+                        for i_lti_view in range(up_lti_view):
+                            sig[us_lti_view + i_lti_view] += fp[base_lti_view + i_lti_view] * xj_lti_view
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po + 1])):
+                        wj_lti_view = sig[in_idx[io + j_lti_view]]
+                        base_lti_view = d0_lti_view + j_lti_view * up_lti_view
+                        for i_lti_view in range(up_lti_view):
+                            sig[us_lti_view + i_lti_view] += fp[base_lti_view + i_lti_view] * wj_lti_view
             elif kd == 1:  # source
                 base_source = src_off[b] + (k - k0) * no
                 for i_source in range(no):
@@ -173,9 +194,9 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
         log_phase += 1
         if log_phase == log_every:
             log_phase = 0
-        # ---- phase 2: state updates at the plant step
-        for q in range(nu):
-            b = order[q]
+        # ---- phase 2: state updates at the plant step (only the units that have one)
+        for q in range(order_upd.shape[0]):
+            b = order_upd[q]
             kd = kind[b]
             so = out_off[b]
             no = out_len[b]

@@ -20,6 +20,8 @@ from piezokit.sim.result import SimulationResult, SimulationState, StreamedResul
 #: Steps per kernel call; between calls the progress bar is refreshed, sources are sampled for
 #: the next chunk and (when streaming) the logged rows are written out.
 CHUNK = 1 << 16
+#: Kinds with a state update at the plant step (phase 2 of the kernel).
+_UPDATE_KINDS = frozenset(m.CODE for m in kinds.REGISTRY if hasattr(m, "update"))
 
 
 def _first(k: int, every: int) -> int:
@@ -95,6 +97,7 @@ class CompiledDiagram:
     unit_members: tuple[tuple[str, ...], ...]
     kind: np.ndarray
     order: np.ndarray
+    order_upd: np.ndarray  # the units of ``order`` with a state update at the plant step
     in_off: np.ndarray
     in_len: np.ndarray
     in_idx: np.ndarray
@@ -168,6 +171,9 @@ class CompiledDiagram:
             unit_members=tuple(u.members for u in units),
             kind=np.array([u.packed.kind for u in units], np.int64),
             order=np.array(order, np.int64),
+            order_upd=np.array([i for i in order if units[i].packed.kind in _UPDATE_KINDS
+                                and not (units[i].packed.kind == kinds.LTI and units[i].packed.ip[0] == 0)],
+                               np.int64),
             in_off=np.array(in_off, np.int64), in_len=np.array(in_len, np.int64),
             in_idx=np.array(in_idx, np.int64),
             out_off=np.array(out_off, np.int64), out_len=np.array(out_len, np.int64),
@@ -281,7 +287,7 @@ class CompiledDiagram:
                 r = _rows(k, k1, every)
                 out = log[row:row + r] if writer is None else log[:r]
                 status, kf, bf = _kernel.run(
-                    k, k1, self.dt, self.order, self.kind, self.in_off, self.in_len, self.in_idx,
+                    k, k1, self.dt, self.order, self.order_upd, self.kind, self.in_off, self.in_len, self.in_idx,
                     self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
                     self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
                     every, out, scratch_u, scratch_x)

@@ -4,9 +4,8 @@ group's own unit (so outputs that need no input are computed first). fp = C^T (n
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
-
-from piezokit.sim.kinds import _linear as _la
 
 CODE = 11
 NAME = "lti_view"
@@ -15,8 +14,30 @@ NAME = "lti_view"
 @njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
-    """y = C x + D u."""
-    n = ip[po]
-    m = ip[po + 1]
-    _la.gather(in_idx, io, ni, sig, su)
-    _la.output(fp, fo, n, m, no, x, xo, su, sig, so)
+    """y = C x + D u, written out here so that it compiles into the kernel (same order of
+    sums as :func:`piezokit.sim.kinds._linear.output`)."""
+    up = np.uint64(no)
+    us = np.uint64(so)
+    ux = np.uint64(xo)
+    uc = np.uint64(fo)
+    d0 = uc + np.uint64(ip[po]) * up
+    if no == 1:  # the common case: one dot product, in a register
+        acc = 0.0
+        for j in range(np.uint64(ip[po])):
+            acc += fp[uc + j] * x[ux + j]
+        for j in range(np.uint64(ip[po + 1])):
+            acc += fp[d0 + j] * sig[in_idx[io + j]]
+        sig[us] = acc
+    else:
+        for i in range(up):
+            sig[us + i] = 0.0
+        for j in range(np.uint64(ip[po])):
+            xj = x[ux + j]
+            base = uc + j * up
+            for i in range(up):
+                sig[us + i] += fp[base + i] * xj
+        for j in range(np.uint64(ip[po + 1])):
+            wj = sig[in_idx[io + j]]
+            base = d0 + j * up
+            for i in range(up):
+                sig[us + i] += fp[base + i] * wj
