@@ -52,7 +52,8 @@ def _loop_params(sc: single_axis.Scenario) -> dict:
     return dict(wa=dyn.hz(sc.amplifier.bandwidth_hz), ga=sc.amplifier.gain, gam=h.gamma, phi=h.phi, psi=h.psi,
                 gh=h.gain, gp=sc.piezo.gain, wn=dyn.hz(sc.piezo.natural_frequency_hz), zeta=sc.piezo.damping,
                 gs=sc.sensor.gain, ws=dyn.hz(sc.sensor.bandwidth_hz), kp=sc.controller.kp, ki=sc.controller.ki,
-                r_amp=sc.sensor.gain * sc.reference.range, rate=sc.reference.line_rate)
+                r_amp=sc.sensor.gain * sc.reference.range, rate=sc.reference.line_rate,
+                z_amp=sc.reference.range)
 
 
 def _reference(t, p):
@@ -102,38 +103,52 @@ def hand_matrices(sc: single_axis.Scenario, dt: float, hold: str):
                           input="vp", output="z")
     sen = dyn.first_order_lag(sc.sensor.gain, dyn.hz(sc.sensor.bandwidth_hz), name="sen", input="z", output="v")
     err = control.summing_junction(["r", "-v"], "e", name="err")
-    g = control.interconnect([pi, amp, pz, sen, err], inputs=["r", "vp"], outputs=["vamp", "z"])
+    g = control.interconnect([pi, amp, pz, sen, err], inputs=["r", "vp"], outputs=["vamp", "z", "v", "u"])
     a, b, c = (np.asarray(m, float) for m in (g.A, g.B, g.C))
     n, m = b.shape
     big = np.zeros((n + 2 * m, n + 2 * m))
     big[:n, :n], big[:n, n:n + m], big[n:n + m, n + m:] = a * dt, b * dt, np.eye(m)
     e = scipy.linalg.expm(big)
     gd = e[:n, n + m:] if hold == "foh" else np.zeros((n, m))
-    return e[:n, :n].copy(), e[:n, n:n + m].copy(), gd.copy(), c.copy()
+    return e[:n, :n].copy(), e[:n, n:n + m].copy(), gd.copy(), c.copy(), float(g.D[3, 0])
 
 
 @njit(cache=True)
-def hand_loop(ad, bd, gd, c, fp, r, out):
-    """Same algorithm as the engine, specialised: x⁺ = Ad x + Bd [r, v_p] + G [δr, δv_p],
-    δr read ahead, δv_p predicted; Bouc-Wen in closed form (the engine's kernel)."""
+def hand_loop(ad, bd, gd, c, d_u, fp, r, zr, st, log):
+    """Same algorithm and the same work as the engine, specialised: x⁺ = Ad x + Bd [r, v_p] +
+    G [δr, δv_p], δr read ahead, δv_p predicted; Bouc-Wen in closed form (the engine's
+    kernel); the seven probes logged every step. One chunk: ``r``, ``zr`` hold its samples
+    (one more, read ahead), ``st`` = [x_h, v_prev, v_p prev, started, x...] carries over."""
     n = ad.shape[0]
-    x = np.zeros(n)
+    x = st[4:]
     xn = np.zeros(n)
-    xh = 0.0
-    v_prev = 0.0
-    vp_prev = 0.0
-    for k in range(out.shape[0]):
+    xh = st[0]
+    v_prev = st[1]
+    vp_prev = st[2]
+    started = st[3] != 0.0
+    for k in range(log.shape[0]):
         v = 0.0
         z = 0.0
+        vx = 0.0
+        u = d_u * r[k]
         for j in range(n):
             v += c[0, j] * x[j]
             z += c[1, j] * x[j]
+            vx += c[2, j] * x[j]
+            u += c[3, j] * x[j]
         xh = _bw.advance(fp, 0, xh, v_prev, v)
         v_prev = v
         vp = _bw.output(fp, 0, xh, v)
-        out[k] = z
+        log[k, 0] = r[k]
+        log[k, 1] = vx
+        log[k, 2] = u
+        log[k, 3] = v
+        log[k, 4] = vp
+        log[k, 5] = z
+        log[k, 6] = zr[k]
         dr = r[k + 1] - r[k]
-        dv = vp - vp_prev if k > 0 else 0.0
+        dv = vp - vp_prev if started else 0.0
+        started = True
         vp_prev = vp
         for i in range(n):
             s = bd[i, 0] * r[k] + bd[i, 1] * vp + gd[i, 0] * dr + gd[i, 1] * dv
@@ -142,6 +157,26 @@ def hand_loop(ad, bd, gd, c, fp, r, out):
             xn[i] = s
         for i in range(n):
             x[i] = xn[i]
+    st[0] = xh
+    st[1] = v_prev
+    st[2] = vp_prev
+    st[3] = 1.0 if started else 0.0
+
+
+def run_hand(mats, fp, p, duration, dt=DT, chunk=1 << 16):
+    """The hand loop over a run, with the engine's own source work: both triangle sources
+    (reference in V, z_ref in m) sampled chunk by chunk, one sample read ahead, and the
+    seven probes logged in memory. Returns the log (steps × 7)."""
+    nsteps = int(round(duration / dt)) + 1
+    log = np.zeros((nsteps, 7))
+    st = np.zeros(4 + mats[0].shape[0])
+    for k in range(0, nsteps, chunk):
+        k1 = min(k + chunk, nsteps)
+        t = np.arange(k, k1 + 1) * dt
+        r = p["r_amp"] * single_axis.triangle(t, p["rate"])
+        zr = p["z_amp"] * single_axis.triangle(t, p["rate"])
+        hand_loop(*mats, fp, r, zr, st, log[k:k1])
+    return log
 
 
 # --------------------------------------------------------------------------- part 1
@@ -161,16 +196,14 @@ def bench_default(rounds: int) -> dict:
     rng = np.ptp(z_ref)
     t501 = np.linspace(0.0, DURATION, 501)
     z_ref501 = z_ref[np.rint(t501 / DT).astype(int)]
-    r_ext = _reference(np.append(t, t[-1] + DT), p)
     fp = sc.hysteresis.params().pack()
     mats = {h: hand_matrices(sc, DT, h) for h in ("foh", "zoh")}
-    outs = {h: np.zeros(len(t)) for h in mats}
     pc_sys = _python_control_loop(sc)
     r_fun = lambda tt: p["r_amp"] * single_axis.triangle(np.array([tt]), p["rate"])[0]  # noqa: E731
     # warm-up (compile or load from cache)
     model.simulate(1e-3)
     for h in mats:
-        hand_loop(*mats[h], fp, r_ext, outs[h])
+        run_hand(mats[h], fp, p, 1e-3)
 
     def lsoda():
         return solve_ivp(rhs_python, (0.0, DURATION), np.zeros(6), method="LSODA", rtol=1e-9, atol=1e-12,
@@ -183,9 +216,9 @@ def bench_default(rounds: int) -> dict:
 
     runs = {
         "piezokit": lambda: model.simulate(DURATION)["z_p"],
-        "hand numba loop (same algorithm)": lambda: hand_loop(*mats["foh"], fp, r_ext, outs["foh"]) or outs["foh"],
-        "hand numba loop, ZOH only (first order)": lambda: hand_loop(*mats["zoh"], fp, r_ext, outs["zoh"])
-        or outs["zoh"],
+        "hand numba loop (same algorithm, same sources and logging)": lambda: run_hand(mats["foh"], fp, p,
+                                                                                        DURATION)[:, 5],
+        "hand numba loop, ZOH only (first order)": lambda: run_hand(mats["zoh"], fp, p, DURATION)[:, 5],
         "solve_ivp LSODA, Python RHS (rtol 1e-9, 501 points)": lsoda,
         "python-control input_output_response (rtol 1e-9, 501 points)": pycontrol,
     }
