@@ -182,10 +182,11 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                 _stick_slip._fr.advance(fp, fo, x, xo, x[xo + 3], xp_stick_slip, dt, ip[po])
                 x[xo + 3] = xp_stick_slip
                 sig[so] = x[xo]
-            # divergence check of this unit's outputs
-            for i in range(no):
-                if not math.isfinite(sig[so + i]):
-                    return 1, k, b
+            # divergence check of this unit's outputs (a source's samples were checked when sampled)
+            if kd != 1:
+                for i in range(no):
+                    if not math.isfinite(sig[so + i]):
+                        return 1, k, b
         # ---- logging
         if log_phase == 0:
             for i in range(npr):
