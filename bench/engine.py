@@ -5,8 +5,9 @@
    piece by piece between the triangle's corners), timed in 5 interleaved rounds (medians):
    - piezokit (merged exact linear group, hold rule: FOH of the reference and predicted FOH
      of the Bouc-Wen output, closed-form Bouc-Wen);
-   - a hand-specialised numba loop of the same algorithm (and its ZOH-only variant: the
-     first-order algorithm of the previous engine);
+   - a hand-specialised numba loop of the same algorithm doing the same work: both triangle
+     sources sampled per chunk, seven probes logged at every step (and its ZOH-only variant:
+     the first-order algorithm of the previous engine);
    - scipy solve_ivp LSODA with a plain Python right-hand side;
    - python-control input_output_response (501 output points).
 2. Duration scaling: 0.01, 0.1, 1 and 10 s of the default loop with its seven full-rate
@@ -16,7 +17,8 @@
    25 kHz digital controller: CPU-time real-time factor at 1 us (median of 5).
 
 Run: ``PYTHONPATH=src .venv/bin/python bench/engine.py`` (``--skip-durations`` to leave out
-part 2, ``--rounds N``). Figures are recorded in docs/benchmarks.md.
+part 2, ``--rounds N``). Figures are recorded in docs/benchmarks.md, with instruction counts
+from callgrind (load-independent; the command is there).
 """
 
 from __future__ import annotations
