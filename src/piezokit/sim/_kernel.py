@@ -43,7 +43,7 @@ from piezokit.sim.kinds import tunneling as _tunneling
 
 
 @njit(cache=True, nogil=True)
-def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
+def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out_len,
         fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
         sig, probe_idx, log_every, log, scratch_u, scratch_x):
     """Run steps k0 <= k < k1. Returns (status, step, unit): status 0 ok, 1 non-finite output.
@@ -78,10 +78,31 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 for i_lti in range(no):
                     sig[so + i_lti] = x[xo + n_lti + i_lti]
             elif kd == 11:  # lti_view
-                n_lti_view = ip[po]
-                m_lti_view = ip[po + 1]
-                _lti_view._la.gather(in_idx, io, ni, sig, su)
-                _lti_view._la.output(fp, fo, n_lti_view, m_lti_view, no, x, xo, su, sig, so)
+                up_lti_view = _lti_view.np.uint64(no)
+                us_lti_view = _lti_view.np.uint64(so)
+                ux_lti_view = _lti_view.np.uint64(xo)
+                uc_lti_view = _lti_view.np.uint64(fo)
+                d0_lti_view = uc_lti_view + _lti_view.np.uint64(ip[po]) * up_lti_view
+                if no == 1:
+                    acc_lti_view = 0.0
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po])):
+                        acc_lti_view += fp[uc_lti_view + j_lti_view] * x[ux_lti_view + j_lti_view]
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po + 1])):
+                        acc_lti_view += fp[d0_lti_view + j_lti_view] * sig[in_idx[io + j_lti_view]]
+                    sig[us_lti_view] = acc_lti_view
+                else:
+                    for i_lti_view in range(up_lti_view):
+                        sig[us_lti_view + i_lti_view] = 0.0
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po])):
+                        xj_lti_view = x[ux_lti_view + j_lti_view]
+                        base_lti_view = uc_lti_view + j_lti_view * up_lti_view
+                        for i_lti_view in range(up_lti_view):
+                            sig[us_lti_view + i_lti_view] += fp[base_lti_view + i_lti_view] * xj_lti_view
+                    for j_lti_view in range(_lti_view.np.uint64(ip[po + 1])):
+                        wj_lti_view = sig[in_idx[io + j_lti_view]]
+                        base_lti_view = d0_lti_view + j_lti_view * up_lti_view
+                        for i_lti_view in range(up_lti_view):
+                            sig[us_lti_view + i_lti_view] += fp[base_lti_view + i_lti_view] * wj_lti_view
             elif kd == 1:  # source
                 base_source = src_off[b] + (k - k0) * no
                 for i_source in range(no):
@@ -161,10 +182,11 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 _stick_slip._fr.advance(fp, fo, x, xo, x[xo + 3], xp_stick_slip, dt, ip[po])
                 x[xo + 3] = xp_stick_slip
                 sig[so] = x[xo]
-            # divergence check of this unit's outputs
-            for i in range(no):
-                if not math.isfinite(sig[so + i]):
-                    return 1, k, b
+            # divergence check of this unit's outputs (a source's samples were checked when sampled)
+            if kd != 1:
+                for i in range(no):
+                    if not math.isfinite(sig[so + i]):
+                        return 1, k, b
         # ---- logging
         if log_phase == 0:
             for i in range(npr):
@@ -173,9 +195,9 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
         log_phase += 1
         if log_phase == log_every:
             log_phase = 0
-        # ---- phase 2: state updates at the plant step
-        for q in range(nu):
-            b = order[q]
+        # ---- phase 2: state updates at the plant step (only the units that have one)
+        for q in range(order_upd.shape[0]):
+            b = order_upd[q]
             kd = kind[b]
             so = out_off[b]
             no = out_len[b]
@@ -189,10 +211,54 @@ def run(k0, k1, dt, order, kind, in_off, in_len, in_idx, out_off, out_len,
                 if n_lti > 0:
                     m_lti = ip[po + 1]
                     nf_lti = ip[po + 3]
-                    _lti._la.gather(in_idx, io, ni, sig, su)
+                    na_lti = n_lti + no
+                    for j_lti in range(n_lti):
+                        sx[j_lti] = x[xo + j_lti]
+                    for j_lti in range(ni):
+                        sx[n_lti + j_lti] = sig[in_idx[io + j_lti]]
                     if nf_lti > 0:
-                        _lti._la.foh_increments(ip, po, nf_lti, m_lti, n_lti + no, xo, x, su, src_off, src_data, out_len, k + 1 - k0)
-                    _lti._la.update_ranges(fp, fo, n_lti, n_lti + no, m_lti + nf_lti, x, xo, su, sx, ip, po + 4 + 4 * nf_lti)
+                        xp_lti = xo + na_lti
+                        started_lti = x[xp_lti + nf_lti] != 0.0
+                        row_next_lti = k + 1 - k0
+                        for i_lti in range(nf_lti):
+                            e_lti = po + 4 + 4 * i_lti
+                            wj_lti = sx[n_lti + ip[e_lti]]
+                            if ip[e_lti + 1] == 2:
+                                sb_lti = ip[e_lti + 2]
+                                d_lti = src_data[src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + 3]] - wj_lti
+                            else:
+                                d_lti = wj_lti - x[xp_lti + i_lti] if started_lti else 0.0
+                                x[xp_lti + i_lti] = wj_lti
+                            sx[n_lti + m_lti + i_lti] = d_lti
+                        x[xp_lti + nf_lti] = 1.0
+                    e0_lti = po + 4 + 4 * nf_lti
+                    nb_lti = ip[e0_lti]
+                    upc_lti = _lti.np.uint64(e0_lti + 2 + nb_lti)
+                    ufo_lti = _lti.np.uint64(fo)
+                    four_lti = _lti.np.uint64(4)
+                    for blk_lti in range(nb_lti):
+                        a0_lti = 0.0
+                        a1_lti = 0.0
+                        a2_lti = 0.0
+                        a3_lti = 0.0
+                        for t_lti in range(_lti.np.uint64(ip[e0_lti + 1 + blk_lti]), _lti.np.uint64(ip[e0_lti + 2 + blk_lti])):
+                            v_lti = sx[_lti.np.uint64(ip[upc_lti + t_lti])]
+                            f_lti = ufo_lti + four_lti * t_lti
+                            a0_lti += fp[f_lti] * v_lti
+                            a1_lti += fp[f_lti + _lti.np.uint64(1)] * v_lti
+                            a2_lti += fp[f_lti + _lti.np.uint64(2)] * v_lti
+                            a3_lti += fp[f_lti + _lti.np.uint64(3)] * v_lti
+                        r_lti = xo + 4 * blk_lti
+                        x[r_lti] = a0_lti
+                        if 4 * blk_lti + 4 <= na_lti:
+                            x[r_lti + 1] = a1_lti
+                            x[r_lti + 2] = a2_lti
+                            x[r_lti + 3] = a3_lti
+                        else:
+                            if 4 * blk_lti + 1 < na_lti:
+                                x[r_lti + 1] = a1_lti
+                            if 4 * blk_lti + 2 < na_lti:
+                                x[r_lti + 2] = a2_lti
             elif kd == 8:  # delay
                 nd_delay = ip[po]
                 pos_delay = int(x[xo])
