@@ -50,6 +50,10 @@ def test_run_default_scenario_is_stm_imaging_on_a_small_frame(tmp_path):
     assert m["II_x_sensor_error_rms_pm"] < 1.0
     html = (out / "report.html").read_text()
     assert "SISO or MIMO (raster)" in html and "images.png" in html
+    # every metric has a description and a unit in the case's table (the CLI prints the unit)
+    from piezokit.cases.stm.imaging import METRICS
+    assert set(m) <= set(METRICS), sorted(set(m) - set(METRICS))
+    assert METRICS["II_rms_error_levelled_pm"][1] == "pm" and METRICS["frame_nm"][1] == "nm"
 
 
 def test_unknown_scenario_lists_valid_names():

@@ -26,6 +26,7 @@ samples are binned at those positions and the empty pixels filled (``frame.fill`
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +39,42 @@ from piezokit.cases.runfolder import RunSummary, write_run_folder
 from piezokit.cases.stm.designs import designs
 from piezokit.cases.stm.scenario import CASES, TRAJECTORIES, PlantSettings
 from piezokit.errors import ParameterError
+
+#: Case → short label of its controller.
+LABEL = {"I": "SISO, no coupling", "II": "SISO", "III": "MIMO"}
+
+#: Per-image metric key suffix → label with its unit (the report table, the CLI table).
+IMAGE_METRICS = (("rms_error_levelled_pm", "height RMS error after levelling (pm)"),
+                 ("correlation_levelled", "correlation with the levelled truth"),
+                 ("rms_error_raw_pm", "height RMS error before levelling (pm)"),
+                 ("lattice_error_pct", "lattice constant error (%)"),
+                 ("lattice_angle_error_deg", "lattice angle error (°)"),
+                 ("lattice_anisotropy_pct", "lattice anisotropy (%)"),
+                 ("step_height_error_pm", "step-height error (pm)"),
+                 ("coupling_artefact_rms_pm", "coupling artefact RMS, raw (pm)"),
+                 ("coupling_artefact_levelled_rms_pm", "coupling artefact RMS left after levelling (pm)"),
+                 ("gap_error_rms_pm", "z-loop gap error RMS (pm)"),
+                 ("coverage_pct", "pixels holding a sample (%)"),
+                 ("trace_retrace_rms_pm", "trace − retrace RMS (pm)"),
+                 ("x_tracking_rms_pm", "x tracking error RMS (pm)"),
+                 ("x_sensor_error_rms_pm", "x measured − actual RMS (pm)"),
+                 ("y_tracking_rms_pm", "y tracking error RMS (pm)"),
+                 ("sd_current_pA", "SD of the tunnelling current (pA)"),
+                 ("path_mismatch_pm", "tip path, pass 2 vs pass 1 (pm RMS)"))
+
+
+def _split(label: str) -> tuple[str, str]:
+    m = re.fullmatch(r"(.*?)\s*\(([^()]*)\)", label)
+    return (m.group(1), m.group(2)) if m else (label, "")
+
+
+#: metrics.json key → (description, unit), for every case of the default run.
+METRICS = {"frame_nm": ("side of the square frame", "nm"), "pixels": ("pixels per line and lines", ""),
+           "line_rate_hz": ("lines per second (trace + retrace)", "Hz"),
+           "true_step_height_nm": ("step height of the true surface", "nm"),
+           "true_lattice_nm": ("lattice constant of the true surface", "nm"),
+           **{f"{c}_{k}": (f"case {c} ({LABEL[c]}): {_split(lab)[0]}", _split(lab)[1])
+              for c in LABEL for k, lab in IMAGE_METRICS}}
 
 
 @dataclass(frozen=True)

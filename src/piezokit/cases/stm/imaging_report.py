@@ -8,15 +8,12 @@ from pathlib import Path
 import numpy as np
 
 from piezokit import scan
-from piezokit.cases.stm.imaging import measured_positions
+from piezokit.cases.stm.imaging import IMAGE_METRICS, LABEL, measured_positions
 from piezokit.cases.stm.scenario import CASES
 from piezokit.errors import DataError
 from piezokit.report.html import Figure, Report, Table
 from piezokit.scan.metrics import level_standard, levelled_comparison, measure_lattice, step_height
 from piezokit.scan.render import _figure
-
-LABEL = {"I": "SISO, no coupling", "II": "SISO", "III": "MIMO"}
-
 
 def artefacts(sc, im) -> dict[str, scan.ScanImage]:
     """The height image split by what produced it: with the gap d (eq 11),
@@ -263,23 +260,7 @@ def report(sc, images, metrics: dict, figs) -> Report:
     from piezokit.cases.stm.imaging import default_line_rate_note
 
     cases = [im.key for im in images]
-    names = (("rms_error_levelled_pm", "height RMS error after levelling (pm)"),
-             ("correlation_levelled", "correlation with the truth (levelled)"),
-             ("rms_error_raw_pm", "height RMS error before levelling (pm)"),
-             ("lattice_error_pct", "lattice constant error (%)"),
-             ("lattice_angle_error_deg", "lattice angle error (°)"),
-             ("lattice_anisotropy_pct", "lattice anisotropy (%)"),
-             ("step_height_error_pm", "step-height error (pm)"),
-             ("coupling_artefact_rms_pm", "coupling artefact RMS, raw (pm)"),
-             ("coupling_artefact_levelled_rms_pm", "coupling artefact RMS left after levelling (pm)"),
-             ("gap_error_rms_pm", "z-loop gap error RMS (pm)"),
-             ("coverage_pct", "pixels holding a sample (%)"),
-             ("trace_retrace_rms_pm", "trace − retrace RMS (pm)"),
-             ("x_tracking_rms_pm", "x tracking error RMS (pm)"),
-             ("x_sensor_error_rms_pm", "x measured − actual RMS (pm)"),
-             ("y_tracking_rms_pm", "y tracking error RMS (pm)"),
-             ("sd_current_pA", "SD of the tunnelling current (pA)"),
-             ("path_mismatch_pm", "tip path, pass 2 vs pass 1 (pm RMS)"))
+    names = IMAGE_METRICS
     rows = tuple((label,) + tuple(_fmt(metrics[f"{c}_{k}"]) for c in cases) for k, label in names)
     intro = (f"{sc.frame.size * 1e9:g} nm × {sc.frame.size * 1e9:g} nm, {sc.frame.pixels} lines of "
              f"{sc.frame.pixels} px; {default_line_rate_note(sc.frame)}. Sample: HOPG lattice (a = 0.246 nm, "
