@@ -186,12 +186,30 @@ def test_progress_lines_on_large_records(tmp_path, monkeypatch):
     assert r.exit_code == 0
     assert "fit pi: loaded 3,000 samples" in r.stderr and "fit pi: done" in r.stderr
     json.loads(r.stdout)                       # progress does not mix into the JSON
-    monkeypatch.setattr(R, "HEARTBEAT_S", 0.01)
-    r = _run("fit", "mpi", "--data", data, "--n", "4", "--json")   # a fit that takes more than 10 ms
-    assert r.exit_code == 0 and "fit mpi: fitting mpi ..." in r.stderr
     monkeypatch.setattr(R, "PROGRESS_SAMPLES", 10_000)
     r = _run("fit", "pi", "--data", data, "--json")
     assert r.stderr == ""
+
+
+def test_heartbeat_reports_a_stage_that_is_still_running(capsys, monkeypatch):
+    """The 'still running' line comes while the body runs (no wall-clock assertion: the body
+    waits until the line has been written, with a generous cap only against a hang)."""
+    import time
+
+    monkeypatch.setattr(R, "PROGRESS_SAMPLES", 1)
+    st = R.Stages("fit pi", n_samples=10)
+    seen = ""
+    with st.heartbeat("fitting pi", every=0.01):
+        cap = time.monotonic() + 60.0
+        while "fit pi: fitting pi ..." not in seen and time.monotonic() < cap:
+            time.sleep(0.01)
+            seen += capsys.readouterr().err
+    assert "fit pi: fitting pi ..." in seen
+    monkeypatch.setattr(R, "PROGRESS_SAMPLES", 100)          # below the threshold: no lines at all
+    quiet = R.Stages("fit pi", n_samples=10)
+    with quiet.heartbeat("fitting pi", every=0.001):
+        time.sleep(0.05)
+    assert capsys.readouterr().err == ""
 
 
 def test_figure_uses_the_command_line_units_and_words():
