@@ -66,7 +66,7 @@ def _hinfsyn_worker(args):
 class GuardedHinfsyn:
     """control.hinfsyn run in a child process with a per-call timeout (SB10AD can hang)."""
 
-    def __init__(self, timeout: float = 10.0):
+    def __init__(self, timeout: float = 600.0):   # a hang guard, never a speed requirement
         self.timeout = timeout
         self._ctx = mp.get_context("fork")
         self._pool = self._ctx.Pool(1)

@@ -30,6 +30,14 @@ FIT_KINDS_HELP = "pi, mpi, bouc_wen, preisach, creep, rdpi_inverse"
 COLUMN_HELP = ("A name (CSV header, HDF5 dataset, TDMS channel) or a 0-based index: 0 is the first column; "
                "a headerless CSV needs indices.")
 
+# The record options shared by fit, compensate and validate (one definition each).
+TIME_COL = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}")
+INPUT_COL = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}")
+OUTPUT_COL = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}")
+TIME_UNIT = typer.Option("s", "--time-unit", help="Unit of the time column.")
+INPUT_UNIT = typer.Option("V", "--input-unit", help="Unit of the input column ('1' keeps numbers).")
+OUTPUT_UNIT = typer.Option("um", "--output-unit", help="Unit of the output column ('1' keeps numbers).")
+
 
 def fit_figure(result, direction: str, input_unit: str, output_unit: str, dt):
     """Measured and model loop, and the error over time, in the units of the command line.
@@ -117,12 +125,12 @@ def register(app: typer.Typer) -> None:
     def fit(
         model: str = typer.Argument(..., help=f"Model to fit: {FIT_KINDS_HELP}."),
         data: Path = typer.Option(..., "--data", help="CSV, HDF5 or TDMS record."),
-        time_col: str = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}"),
-        input_col: str = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}"),
-        output_col: str = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}"),
-        time_unit: str = typer.Option("s", help="Unit of the time column."),
-        input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
-        output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),
+        time_col: str = TIME_COL,
+        input_col: str = INPUT_COL,
+        output_col: str = OUTPUT_COL,
+        time_unit: str = TIME_UNIT,
+        input_unit: str = INPUT_UNIT,
+        output_unit: str = OUTPUT_UNIT,
         n: int = typer.Option(0, "--n", help="Operators (plays, Preisach levels, creep lags); 0 = model default."),
         window: Optional[str] = typer.Option(None, "--window", help="Fit only T0:T1 (seconds)."),
         warmup: str = typer.Option("auto", "--warmup",
@@ -188,12 +196,12 @@ def register(app: typer.Typer) -> None:
     def compensate(
         model_json: Path = typer.Argument(..., help="Model JSON written by 'piezokit fit'."),
         data: Path = typer.Option(..., "--data", help="Measured record of the plant."),
-        time_col: str = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}"),
-        input_col: str = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}"),
-        output_col: str = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}"),
-        time_unit: str = typer.Option("s", help="Unit of the time column."),
-        input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
-        output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),
+        time_col: str = TIME_COL,
+        input_col: str = INPUT_COL,
+        output_col: str = OUTPUT_COL,
+        time_unit: str = TIME_UNIT,
+        input_unit: str = INPUT_UNIT,
+        output_unit: str = OUTPUT_UNIT,
         window: Optional[str] = typer.Option(None, "--window", help="Use only T0:T1 (seconds)."),
         warmup: str = typer.Option("auto", "--warmup",
                                    help="Warm-up left out of the ratios: 'auto' (first input cycle) or seconds."),

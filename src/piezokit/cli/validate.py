@@ -9,7 +9,8 @@ import typer
 
 from piezokit.cli import _record as R
 from piezokit.cli._common import fail, one_line_errors, print_json
-from piezokit.cli.fit import COLUMN_HELP
+from piezokit.cli.fit import (INPUT_COL, INPUT_UNIT, OUTPUT_COL, OUTPUT_UNIT, TIME_COL,
+                              TIME_UNIT)
 
 
 def register(app: typer.Typer) -> None:
@@ -20,12 +21,12 @@ def register(app: typer.Typer) -> None:
     def validate(
         model_json: Path = typer.Argument(..., help="Model JSON written by 'piezokit fit'."),
         data: Path = typer.Option(..., "--data", help="CSV, HDF5 or TDMS record to predict."),
-        time_col: str = typer.Option("time", "--time-col", help=f"Time column ('' if none). {COLUMN_HELP}"),
-        input_col: str = typer.Option("input", "--input-col", help=f"Input column. {COLUMN_HELP}"),
-        output_col: str = typer.Option("output", "--output-col", help=f"Output column. {COLUMN_HELP}"),
-        time_unit: str = typer.Option("s", help="Unit of the time column."),
-        input_unit: str = typer.Option("V", help="Unit of the input column ('1' keeps numbers)."),
-        output_unit: str = typer.Option("um", help="Unit of the output column ('1' keeps numbers)."),
+        time_col: str = TIME_COL,
+        input_col: str = INPUT_COL,
+        output_col: str = OUTPUT_COL,
+        time_unit: str = TIME_UNIT,
+        input_unit: str = INPUT_UNIT,
+        output_unit: str = OUTPUT_UNIT,
         window: Optional[str] = typer.Option(None, "--window", help="Predict only T0:T1 (seconds)."),
         warmup: str = typer.Option("auto", "--warmup",
                                    help="Warm-up left out of the metrics: 'auto' (first input cycle) or seconds."),
