@@ -264,6 +264,66 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
         backoff = min(0.5, backoff * 10.0)
 
 
+def _linearized_lmi(cp, level, a, b1, b2, c1, c2, d11, d12, d21, dt, rv, sv, pc, n, ncon, nmeas, m1, p1):
+    """The bounded-real LMI in the linearizing variables of Scherer / Gahinet-Chilali.
+
+    Returns ``(big, theta, (Ah, Bh, Ch, Dh))``: ``big`` ⪰ 0 is the performance condition at
+    ``level`` (continuous: the negated Lyapunov form; discrete: the Schur form with
+    ``pc`` = [[R, I], [I, S]]), ``theta`` = [[Ah, Bh], [Ch, Dh]] of the new variables.
+    """
+    ah = cp.Variable((n, n))
+    bh = cp.Variable((n, nmeas))
+    ch = cp.Variable((ncon, n))
+    dh = cp.Variable((ncon, nmeas))
+    th = cp.bmat([[ah, bh], [ch, dh]])
+    a11 = a @ rv + b2 @ ch
+    a12 = a + b2 @ dh @ c2
+    a22 = sv @ a + bh @ c2
+    bb1 = b1 + b2 @ dh @ d21
+    bb2 = sv @ b1 + bh @ d21
+    cc1 = c1 @ rv + d12 @ ch
+    cc2 = c1 + d12 @ dh @ c2
+    dd = d11 + d12 @ dh @ d21
+    ip, im = np.eye(p1), np.eye(m1)
+    if dt == 0:
+        big = cp.bmat([[a11 + a11.T, a12 + ah.T, bb1, cc1.T],
+                       [a12.T + ah, a22 + a22.T, bb2, cc2.T],
+                       [bb1.T, bb2.T, -level * im, dd.T],
+                       [cc1, cc2, dd, -level * ip]])
+        big = -big
+    else:
+        aa = cp.bmat([[a11, a12], [ah, a22]])
+        bb = cp.vstack([bb1, bb2])
+        cc = cp.hstack([cc1, cc2])
+        z1 = np.zeros((2 * n, p1))
+        z2 = np.zeros((2 * n, m1))
+        big = cp.bmat([[pc, aa, bb, z1],
+                       [aa.T, pc, z2, cc.T],
+                       [bb.T, z2.T, level * im, dd.T],
+                       [z1.T, cc, dd, level * ip]])
+    return big, th, (ah, bh, ch, dh)
+
+
+def _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, stage: str):
+    """Controller (A_K, B_K, C_K, D_K) from the linearizing variables ``hv`` and (R, S)."""
+    # recovery: N M^T = I - S R, [[Ah, Bh], [Ch, Dh]] = [[N, S B2], [0, I]] Theta [[M^T, 0], [C2 R, I]] + [[S A R, 0], [0, 0]]
+    q, sg, vt = np.linalg.svd(In - sv @ rv)
+    if sg[-1] <= 1e-12 * max(sg[0], 1.0):
+        raise SynthesisError(f"LMI stage {stage}: I - S R is singular (coupling constraint active); "
+                             "increase LmiOptions.backoff")
+    nn = q * np.sqrt(sg)[None, :]
+    mm = vt.T * np.sqrt(sg)[None, :]
+    left = np.block([[nn, sv @ b2], [np.zeros((ncon, n)), np.eye(ncon)]])
+    right = np.block([[mm.T, np.zeros((n, nmeas))], [c2 @ rv, np.eye(nmeas)]])
+    mid = np.block([[hv[0] - sv @ a @ rv, hv[1]], [hv[2], hv[3]]])
+    tv = np.linalg.solve(right.T, np.linalg.solve(left, mid).T).T
+    if not np.all(np.isfinite(tv)):
+        raise SynthesisError(f"LMI stage {stage}: non-finite controller")
+    nk = n
+    kk = (tv[:nk, :nk].copy(), tv[:nk, nk:].copy(), tv[nk:, :nk].copy(), tv[nk:, nk:].copy())
+    return kk
+
+
 def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
                       nmeas, m1, p1, bnd):
     """Stages 2a, 2b, 3 at a fixed level: (R, S) most strictly feasible, then with the
@@ -294,37 +354,8 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
 
     # stage 3: controller data in the linearizing variables of Scherer / Gahinet-Chilali with
     # (R, S) fixed; minimal norm of [[Ah, Bh], [Ch, Dh]] keeps the controller poles bounded.
-    ah = cp.Variable((n, n))
-    bh = cp.Variable((n, nmeas))
-    ch = cp.Variable((ncon, n))
-    dh = cp.Variable((ncon, nmeas))
-    th = cp.bmat([[ah, bh], [ch, dh]])
-    a11 = a @ rv + b2 @ ch
-    a12 = a + b2 @ dh @ c2
-    a22 = sv @ a + bh @ c2
-    bb1 = b1 + b2 @ dh @ d21
-    bb2 = sv @ b1 + bh @ d21
-    cc1 = c1 @ rv + d12 @ ch
-    cc2 = c1 + d12 @ dh @ c2
-    dd = d11 + d12 @ dh @ d21
-    ip, im = np.eye(p1), np.eye(m1)
-    if dt == 0:
-        big = cp.bmat([[a11 + a11.T, a12 + ah.T, bb1, cc1.T],
-                       [a12.T + ah, a22 + a22.T, bb2, cc2.T],
-                       [bb1.T, bb2.T, -level * im, dd.T],
-                       [cc1, cc2, dd, -level * ip]])
-        big = -big
-    else:
-        pc = np.block([[rv, In], [In, sv]])
-        aa = cp.bmat([[a11, a12], [ah, a22]])
-        bb = cp.vstack([bb1, bb2])
-        cc = cp.hstack([cc1, cc2])
-        z1 = np.zeros((2 * n, p1))
-        z2 = np.zeros((2 * n, m1))
-        big = cp.bmat([[pc, aa, bb, z1],
-                       [aa.T, pc, z2, cc.T],
-                       [bb.T, z2.T, level * im, dd.T],
-                       [z1.T, cc, dd, level * ip]])
+    big, th, (ah, bh, ch, dh) = _linearized_lmi(cp, level, a, b1, b2, c1, c2, d11, d12, d21, dt, rv, sv, np.block([[rv, In], [In, sv]]),
+                                                n, ncon, nmeas, m1, p1)
     kappa = cp.Variable()
     nb = big.shape[0]
     cons = [_sym(big) >> 0.5 * ev * np.eye(nb),
@@ -334,21 +365,7 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
     hv = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
     if not all(np.all(np.isfinite(x)) for x in hv):
         raise SynthesisError("LMI stage 3: non-finite controller")
-    # recovery: N M^T = I - S R, [[Ah, Bh], [Ch, Dh]] = [[N, S B2], [0, I]] Theta [[M^T, 0], [C2 R, I]] + [[S A R, 0], [0, 0]]
-    q, sg, vt = np.linalg.svd(In - sv @ rv)
-    if sg[-1] <= 1e-12 * max(sg[0], 1.0):
-        raise SynthesisError("LMI stage 3: I - S R is singular (coupling constraint active); "
-                             "increase LmiOptions.backoff")
-    nn = q * np.sqrt(sg)[None, :]
-    mm = vt.T * np.sqrt(sg)[None, :]
-    left = np.block([[nn, sv @ b2], [np.zeros((ncon, n)), np.eye(ncon)]])
-    right = np.block([[mm.T, np.zeros((n, nmeas))], [c2 @ rv, np.eye(nmeas)]])
-    mid = np.block([[hv[0] - sv @ a @ rv, hv[1]], [hv[2], hv[3]]])
-    tv = np.linalg.solve(right.T, np.linalg.solve(left, mid).T).T
-    if not np.all(np.isfinite(tv)):
-        raise SynthesisError("LMI stage 3: non-finite controller")
-    nk = n
-    kk = (tv[:nk, :nk].copy(), tv[:nk, nk:].copy(), tv[nk:, :nk].copy(), tv[nk:, nk:].copy())
+    kk = _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, "3")
     return kk, av, float(kappa.value), statuses
 
 
@@ -363,37 +380,8 @@ def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, 
     # [[Ah, Bh], [Ch, Dh]] keeps the controller poles bounded.
     alpha = 1.0 + min(0.05, opts.backoff)
     rv, sv = R, S
-    ah = cp.Variable((n, n))
-    bh = cp.Variable((n, nmeas))
-    ch = cp.Variable((ncon, n))
-    dh = cp.Variable((ncon, nmeas))
-    th = cp.bmat([[ah, bh], [ch, dh]])
-    a11 = a @ rv + b2 @ ch
-    a12 = a + b2 @ dh @ c2
-    a22 = sv @ a + bh @ c2
-    bb1 = b1 + b2 @ dh @ d21
-    bb2 = sv @ b1 + bh @ d21
-    cc1 = c1 @ rv + d12 @ ch
-    cc2 = c1 + d12 @ dh @ c2
-    dd = d11 + d12 @ dh @ d21
-    ip, im = np.eye(p1), np.eye(m1)
-    if dt == 0:
-        big = cp.bmat([[a11 + a11.T, a12 + ah.T, bb1, cc1.T],
-                       [a12.T + ah, a22 + a22.T, bb2, cc2.T],
-                       [bb1.T, bb2.T, -level * im, dd.T],
-                       [cc1, cc2, dd, -level * ip]])
-        big = -big
-    else:
-        pc = cp.bmat([[rv, In], [In, sv]])
-        aa = cp.bmat([[a11, a12], [ah, a22]])
-        bb = cp.vstack([bb1, bb2])
-        cc = cp.hstack([cc1, cc2])
-        z1 = np.zeros((2 * n, p1))
-        z2 = np.zeros((2 * n, m1))
-        big = cp.bmat([[pc, aa, bb, z1],
-                       [aa.T, pc, z2, cc.T],
-                       [bb.T, z2.T, level * im, dd.T],
-                       [z1.T, cc, dd, level * ip]])
+    big, th, (ah, bh, ch, dh) = _linearized_lmi(cp, level, a, b1, b2, c1, c2, d11, d12, d21, dt, rv, sv, cp.bmat([[rv, In], [In, sv]]),
+                                                n, ncon, nmeas, m1, p1)
     kappa = cp.Variable()
     nb = big.shape[0]
     cons = [_sym(big) >> 1e-7 * level * np.eye(nb),
@@ -405,21 +393,7 @@ def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, 
     hv = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
     if not all(np.all(np.isfinite(x)) for x in hv):
         raise SynthesisError("LMI stage 2: non-finite controller")
-    # recovery: N M^T = I - S R, [[Ah, Bh], [Ch, Dh]] = [[N, S B2], [0, I]] Theta [[M^T, 0], [C2 R, I]] + [[S A R, 0], [0, 0]]
-    q, sg, vt = np.linalg.svd(In - sv @ rv)
-    if sg[-1] <= 1e-12 * max(sg[0], 1.0):
-        raise SynthesisError("LMI stage 2: I - S R is singular (coupling constraint active); "
-                             "increase LmiOptions.backoff")
-    nn = q * np.sqrt(sg)[None, :]
-    mm = vt.T * np.sqrt(sg)[None, :]
-    left = np.block([[nn, sv @ b2], [np.zeros((ncon, n)), np.eye(ncon)]])
-    right = np.block([[mm.T, np.zeros((n, nmeas))], [c2 @ rv, np.eye(nmeas)]])
-    mid = np.block([[hv[0] - sv @ a @ rv, hv[1]], [hv[2], hv[3]]])
-    tv = np.linalg.solve(right.T, np.linalg.solve(left, mid).T).T
-    if not np.all(np.isfinite(tv)):
-        raise SynthesisError("LMI stage 2: non-finite controller")
-    nk = n
-    kk = (tv[:nk, :nk].copy(), tv[:nk, nk:].copy(), tv[nk:, :nk].copy(), tv[nk:, nk:].copy())
+    kk = _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, "2")
     return kk, av, float(kappa.value), statuses
 
 
