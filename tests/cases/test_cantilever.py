@@ -16,6 +16,7 @@ from piezokit import sim
 from piezokit.cases.cantilever import characterize as C
 from piezokit.cases.cantilever import procedure as P
 from piezokit.cases.cantilever import reproduce as R
+from piezokit.cases.cantilever import synthesis as SY
 from piezokit.cases.cantilever.plant import Bench, make_bench
 from piezokit.errors import DiagramError
 
@@ -206,7 +207,12 @@ def test_closed_loop_on_the_bench(run):
     assert q(run, "Z_R steps: max static error") < 0.2
     # the slow closed-loop mode is still there 0.25–0.3 s after a Y step (see the next tests)
     assert q(run, "Y_R steps: max error 0.25–0.3 s after the step") > 0.2
-    assert q(run, "Y_R steps: max 2 % settling") < 200.0
+    # settling read with the 5 % band the weights encode (see the next test): Z within 20 % of the
+    # paper's 70 ms, Y within 20 % of its 40 ms; the 2 % reading is longer (Y: the slow tail)
+    assert 56.0 <= q(run, "Z_R steps: max 5 % settling time") <= 84.0
+    assert 32.0 <= q(run, "Y_R steps: max 5 % settling time") <= 48.0
+    assert q(run, "Y_R steps: max 2 % settling time") > q(run, "Y_R steps: max 5 % settling time")
+    assert q(run, "Z_R steps: max 2 % settling time") > q(run, "Z_R steps: max 5 % settling time")
     assert q(run, "max |Z/Y_R|") < -30.0
     assert q(run, "max |Y/Z_R|") < -20.0
     assert q(run, "max |Y/Y_R|") < 0.5
@@ -275,6 +281,40 @@ def test_paper_controllers_leave_a_static_error_on_the_paper_models():
            / ((s + 1.4e6) * (s + 1.2e4) * (s + 0.75) * (s + 0.0055)))
     for axis, K in (("y", k_y), ("z", k_z)):
         assert min(_step_error(_paper_plant(axis), K, (0.3, 1.5))) > 0.01
+
+
+def test_settling_band_is_the_one_the_weights_encode():
+    """W1's corner 75 rad/s and W_Y1·W_Y2's 150 rad/s are 3/t_s for the 40 ms and 20 ms
+    specifications: the first-order templates settle in t_s within 5 %, not within 2 %."""
+    from piezokit.design import step_metrics
+
+    s = control.tf("s")
+    ws = SY.weights("y", SY.PRINTED_W1_POLE)
+    w1w2 = control.minreal(ws["W1"] * ws["W2"], verbose=False)
+    assert float(np.squeeze(control.dcgain(w1w2))) == pytest.approx(150 / 6, rel=1e-6)
+    for corner, spec in ((75.0, 0.040), (150.0, 0.020)):
+        tmpl = corner / (s + corner)
+        assert step_metrics(tmpl, t_final=10 * spec, band=C.SETTLING_BAND).settling_time == pytest.approx(spec, rel=0.01)
+        assert step_metrics(tmpl, t_final=10 * spec, band=0.02).settling_time > 1.25 * spec
+
+
+def test_paper_controllers_settle_as_the_paper_reports_with_the_5_percent_band():
+    """The paper's K_Z (eq 26) on its D_ZZ (eq 16) settles within 5 % of its final value in about
+    the 70 ms of Fig. 26, and in about 90 ms within 2 %; its K_Y on D_YY inside the 40 ms."""
+    s = control.tf("s")
+    k_y = 0.245 * (s + 531) * (s + 2.84) / ((s + 6) * (s + 0.75))
+    k_z = (539 * (s + 327) * (s + 0.0059) * (s**2 - 8488 * s + 4.1e6)
+           / ((s + 1.4e6) * (s + 1.2e4) * (s + 0.75) * (s + 0.0055)))
+    t = np.linspace(0.0, 1.0, 20001)
+    ts = {}
+    for axis, K in (("y", k_y), ("z", k_z)):
+        y = control.step_response(control.feedback(control.ss(_paper_plant(axis)) * K, 1), t).outputs.ravel()
+        rd = {band: C.read_step(t, y, 0.0, 1.0, band=band, baseline=0.0).settling_time for band in (0.05, 0.02)}
+        ts[axis] = rd
+    assert ts["z"][0.05] == pytest.approx(0.070, rel=0.1)
+    assert ts["z"][0.02] > 1.2 * 0.070
+    # Y: 31 ms, inside the 40 ms specification the paper says is met ("unchanged")
+    assert 0.025 < ts["y"][0.05] < 0.040
 
 
 def test_near_integrator_w1_removes_the_static_error_on_the_paper_models():

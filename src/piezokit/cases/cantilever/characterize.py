@@ -16,6 +16,16 @@ import scipy.linalg as sla
 from piezokit.errors import IdentificationError
 from piezokit.hysteresis import hysteresis_ratio
 
+#: Settling band (share of the step) of every settling time the case reads. The paper does not
+#: define its "settling time"; its weights do. W1 = (s + 75)/(s + 0.75) (eq 23–24) is the
+#: template of a first-order loop of corner 75 rad/s = 3 / 40 ms, the 40 ms specification with
+#: the 5 % rule t_s = 3τ; W_Y1·W_Y2 = (s + 150)/(s + 6) likewise puts the 20 ms rejection
+#: specification at 150 rad/s = 3 / 20 ms (a 2 % band would need 4/t_s: 100 and 200 rad/s). The
+#: paper's own K_Z (eq 26) on its own D_ZZ (eq 16) then settles in 68.5 ms within 5 % of its
+#: final value, the 70 ms of Fig. 26 (89 ms within 2 %); its K_Y on D_YY in 31 ms (Fig. 26:
+#: "unchanged", 40 ms). A test checks the corner arithmetic.
+SETTLING_BAND = 0.05
+
 
 def sine(amplitude: float, frequency: float, duration: float, fs: float, *, offset: float = 0.0,
          phase: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -47,7 +57,7 @@ class StepReading:
         (max − final)/final in % of the final value, on the samples (0 if none).
     settling_time : float
         Time after the step of the last sample outside ±``band``·|step| around the final
-        value, s.
+        value, s (``band`` defaults to :data:`SETTLING_BAND`, 5 %).
     oscillation : float
         Frequency of the ringing (rad/s) from the spacing of the first maxima (NaN if fewer
         than two).
@@ -60,7 +70,7 @@ class StepReading:
 
 
 def read_step(t: np.ndarray, y: np.ndarray, t0: float, step: float, *, t1: float | None = None,
-              band: float = 0.02, baseline: float | None = None) -> StepReading:
+              band: float = SETTLING_BAND, baseline: float | None = None) -> StepReading:
     """Read a step applied at ``t0`` of height ``step`` (window up to ``t1``).
 
     ``baseline`` is the output before the step (default: mean over the 10 ms before ``t0``);

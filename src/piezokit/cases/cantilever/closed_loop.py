@@ -92,6 +92,7 @@ def step_series(bench, ff: Feedforward, kd_y, kd_z) -> tuple[sim.SimulationResul
         other = res["Z"] if axis == "y" else res["Y"]
         step = v - prev[axis]
         rd = C.read_step(t, sig, t0, step, t1=t1 - 1e-4)
+        rd2 = C.read_step(t, sig, t0, step, t1=t1 - 1e-4, band=0.02)
         win = (t >= t1 - 0.1) & (t < t1)
         static = abs(np.mean(sig[win]) - v) / abs(step)
         early = (t >= t0 + 0.25) & (t < t0 + 0.3)
@@ -100,7 +101,7 @@ def step_series(bench, ff: Feedforward, kd_y, kd_z) -> tuple[sim.SimulationResul
         base = np.mean(other[(t >= t0 - 0.02) & (t < t0)])
         cpl = float(np.max(np.abs(other[w] - base)))
         readings.append({"t0": t0, "axis": axis, "from": prev[axis], "to": v, "overshoot": rd.overshoot,
-                         "settling": rd.settling_time, "static_error": static, "error_at_0.3s": tail,
+                         "settling": rd.settling_time, "settling_2pct": rd2.settling_time, "static_error": static, "error_at_0.3s": tail,
                          "coupling_peak": cpl})
         prev[axis] = v
     return res, readings
@@ -163,8 +164,11 @@ def run_closed_loop(bench, s3: StepResult, s5: StepResult, *, harmonic_points: i
         paper_ts = 40.0 if axis == "y" else 70.0
         out.add(f"{A}_R steps ±{Y_RANGE if axis == 'y' else Z_RANGE:g} µm: max overshoot (Fig. 26)",
                 max(r["overshoot"] for r in rs), 0.0, "%")
-        out.add(f"{A}_R steps: max 2 % settling time (Fig. 26)", 1e3 * max(r["settling"] for r in rs),
-                paper_ts, "ms")
+        out.add(f"{A}_R steps: max 5 % settling time (Fig. 26)", 1e3 * max(r["settling"] for r in rs),
+                paper_ts, "ms", "5 % band: the settling time the weights of eq 23–24 encode (corner 75 rad/s "
+                "= 3/40 ms; see characterize.SETTLING_BAND)")
+        out.add(f"{A}_R steps: max 2 % settling time", 1e3 * max(r["settling_2pct"] for r in rs), None, "ms",
+                "the same steps read with a 2 % band (not the paper's reading; not scored)")
         out.add(f"{A}_R steps: max static error (Fig. 26)", 100 * max(r["static_error"] for r in rs), 0.0,
                 "%", f"last 0.1 s of a {HOLD:g} s hold; paper: 'tends towards zero'; specification 10 %")
         out.add(f"{A}_R steps: max error 0.25–0.3 s after the step", 100 * max(r["error_at_0.3s"] for r in rs),

@@ -202,10 +202,13 @@ def compensate_vibration(bench, s2: StepResult, *, sweep_points: int = 28) -> St
     out.add("Y_RH step: ringing frequency (Fig. 9-a)", sy.oscillation, 5400.0, "rad/s",
             "plant mode set at 5900 rad/s, between Fig. 9's 5400 and eq 4's 6101", kind="calibrated")
     out.add("Z_RH step 60 µm: overshoot (Fig. 9-d)", sz.overshoot, 4.8, "%", kind="calibrated")
-    out.add("Y_RH step: 2 % settling time (§V-D: 40 ms)", 1e3 * sy.settling_time, 40.0, "ms",
-            "follows from the calibrated mode (ξ = 0.02)", kind="calibrated")
-    out.add("Z_RH step: 2 % settling time (§V-D: > 100 ms)", 1e3 * sz.settling_time, None, "ms",
-            "paper: 'more than 100 ms'")
+    sy2 = C.read_step(ty, my.y, t0, Y_RANGE, band=0.02)
+    sz2 = C.read_step(tz, mz.z, t0, Z_RANGE, band=0.02)
+    out.add("Y_RH step: 5 % settling time (§V-D: 40 ms)", 1e3 * sy.settling_time, 40.0, "ms",
+            f"follows from the calibrated mode (ξ = 0.02); 2 % band: {1e3 * sy2.settling_time:.1f} ms; eq 4's own "
+            "ω_n, ξ give 3/(ξω_n) = 25 ms (5 %), 33 ms (2 %): the paper's 40 ms is neither", kind="calibrated")
+    out.add("Z_RH step: 5 % settling time (§V-D: > 100 ms)", 1e3 * sz.settling_time, None, "ms",
+            f"paper: 'more than 100 ms'; 2 % band: {1e3 * sz2.settling_time:.1f} ms")
     # identification of eq 4 on the first 60 ms after the step
     win = (ty >= t0) & (ty <= t0 + 0.06)
     fit = fit_step_second_order(ty[win], my.y[win], step=Y_RANGE, t0=t0)

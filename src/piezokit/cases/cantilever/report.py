@@ -7,6 +7,7 @@ from pathlib import Path
 import control
 import numpy as np
 
+from piezokit.cases.cantilever import characterize as C
 from piezokit.cases.results import pyplot, quantity_tables, save_figure
 from piezokit.report.html import Figure, Report, write_html
 
@@ -183,10 +184,10 @@ def fig_zoom(s6, out: Path) -> str:
         a.plot(1e3 * (res.time[w] - rd["t0"]), (sig[w] - rd["from"]) / (rd["to"] - rd["from"]), lw=0.9,
                label=f"{rd['from']:+g} → {rd['to']:+g} µm")
     for a, axis in zip(ax, ("Y", "Z")):
-        a.axhspan(0.98, 1.02, color="0.85")
+        a.axhspan(1 - C.SETTLING_BAND, 1 + C.SETTLING_BAND, color="0.85")
         a.set_xlabel("time after the step (ms)")
         a.set_ylabel(f"normalized {axis}")
-        a.set_title(f"Fig. 26 — zoom of the {axis} steps (2 % band shaded)", fontsize=10)
+        a.set_title(f"Fig. 26 — zoom of the {axis} steps (5 % band shaded)", fontsize=10)
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     return save_figure(fig, out / "fig26_zoom.png")

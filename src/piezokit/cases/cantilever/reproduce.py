@@ -36,7 +36,11 @@ READINGS = (
         "2.3 % and 1.8 % 0.3 s after a step), while Fig. 26 shows it tending to zero. γ is the same with "
         "either pole. G and W_e are the identified ones. "
         "Creep is read as the drift from 0.2 s after the step to the last second of the 600 s record. "
-        "Overshoots and settling times are read on the 5 kHz sensor samples (2 % band)."),),
+        "Overshoots and settling times are read on the 5 kHz sensor samples. Settling uses a 5 % band: the "
+        "paper does not define its settling time, but its weights encode the 5 % rule t_s = 3τ (W1's corner "
+        "75 rad/s = 3/40 ms for the 40 ms specification, W_Y1·W_Y2's 150 rad/s = 3/20 ms for the 20 ms "
+        "rejection), and the paper's own K_Z on its own D_ZZ settles in 68.5 ms within 5 % (89 ms within "
+        "2 %), the 70 ms it reports. The 2 % readings are kept in unscored rows."),),
     ("The virtual plant", (
         "Asymmetric modified-PI hysteresis on Y, 40-play PI on Z, log-spaced creep lags, an amplifier "
         "lag, one bending mode per axis, asymmetric Z→Y coupling through the Y mode, creeping Y→Z "
@@ -56,12 +60,14 @@ READINGS = (
         "4 µm vs 6 µm creep, 15 vs 13 µm, a_ZY = 0.2 vs a 4 µm step coupling); the plant matches the "
         "first of each pair, and a strongly asymmetric Z→Y coupling reconciles the last one. "
         "K_Y comes out one order above the paper's 6 because the ARMAX model of the shaped Y step needs four "
-        "poles for a stable continuous model. The Z settling time in closed loop is about 89 ms against "
-        "70 ms, consistent with γ_Z > 1 (the paper: 'the specifications were too severe'). With the "
+        "poles for a stable continuous model. The closed-loop Z settles (5 %) in about 68 ms against "
+        "70 ms (about 90 ms within 2 %), slower than the 40 ms specified, consistent with γ_Z > 1 (the "
+        "paper: 'the specifications were too severe'). With the "
         "integrator Z's static error is below 0.1 %, but Y keeps about 1.2 % at 0.25–0.3 s after a step: "
         "W_Y1·W_Y2 = (s + 150)/(s + 6) with the printed W1 allows |S| ≈ 4 % below 6 rad/s, and the "
         "controller's zero near −3 rad/s (paper: −2.84) leaves a slow tail of about 0.3 s that the "
-        "integrator only removes later (model: 0.17 % after 1 s)."),),
+        "integrator only removes later (model: 0.17 % after 1 s); that tail lies inside the 5 % band, so "
+        "it lengthens only the 2 % settling (about 130 ms)."),),
 )
 
 

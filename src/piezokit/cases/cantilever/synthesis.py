@@ -35,6 +35,7 @@ import warnings
 import control
 import numpy as np
 
+from piezokit.cases.cantilever.characterize import SETTLING_BAND
 from piezokit.cases.results import StepResult
 from piezokit.design import (check_discrete_loop, discretize, hinf_synthesis, interconnect_plant,
                              reduce_design, step_metrics)
@@ -107,9 +108,11 @@ def design_axis(G, w_e: float, axis: str, fs: float) -> dict:
     L = control.ss(G) * red.K
     T = control.feedback(L, 1)
     # step metrics only of a loop verified stable: T itself (G identified, K reduced)
-    sm = step_metrics(T, t_final=0.3) if plant_loop_stable(G, red.K) else None
+    stable = plant_loop_stable(G, red.K)
+    sm = step_metrics(T, t_final=0.3, band=SETTLING_BAND) if stable else None
+    sm2 = step_metrics(T, t_final=0.3, band=0.02) if stable else None
     return {"full": full, "reduced": red, "K": red.K, "Kd": kd, "check": chk, "T": T,
-            "nominal_step": sm, "weights": ws, "problem": prob}
+            "nominal_step": sm, "nominal_step_2pct": sm2, "weights": ws, "problem": prob}
 
 
 def design_controllers(s4: StepResult, fs: float) -> StepResult:
@@ -139,8 +142,9 @@ def design_controllers(s4: StepResult, fs: float) -> StepResult:
         sm = r["nominal_step"]
         if sm is not None:
             out.add(f"K_{A} nominal (model) step: overshoot", sm.overshoot, 0.0, "%", "specification: 0 %")
-            out.add(f"K_{A} nominal (model) step: 2 % settling", 1e3 * sm.settling_time, 40.0, "ms",
-                    "specification: 40 ms")
+            out.add(f"K_{A} nominal (model) step: 5 % settling", 1e3 * sm.settling_time, 40.0, "ms",
+                    f"specification: 40 ms (5 % band, the W1 corner 75 rad/s = 3/40 ms); 2 % band: "
+                    f"{1e3 * r['nominal_step_2pct'].settling_time:.1f} ms")
         dc = float(np.squeeze(control.dcgain(r["K"])))
         out.add(f"K_{A} reduced: static gain", dc if math.isfinite(dc) else math.inf, None, "",
                 f"K has a pole at −{W1_POLE:g} rad/s (near-integrator W1); eq 25–26 have −0.75 and −6 / −0.0055")
