@@ -185,3 +185,48 @@ def test_short_step_response_times_are_set_by_the_coast(case):
     assert first5 < 2.4
     assert q["Fig 20 f/u step 5 µm: overshoot"].ours > 0.05 * 5.0
     assert q["Fig 20 f/u step 5 µm: response time (5 %)"].ours > first5
+
+
+@pytest.mark.slow
+def test_precision_and_no_overshoot_exclude_each_other_on_this_bench(case):
+    """Why the 100 µm and 50 µm response times are long: the slider coasts further than their
+    5 % band after a full-speed drive stops, every precise trial of the search overshoots by more
+    than that band, and every trial that does not leaves more than 50 nm."""
+    _, q = case
+    coast = q["open-loop coasting after a full-speed drive stops"].ours
+    assert coast > 0.05 * 100.0
+    assert q["f/u gain search: least 1 mm overshoot of the trials within 50 nm"].ours > 0.05 * 100.0
+    assert q["f/u gain search: least final error of the trials overshooting < 5 µm"].ours > 50.0
+    for lab in ("100 µm", "50 µm"):
+        assert q[f"Fig 20 f/u step {lab}: overshoot"].ours > 0.9 * coast
+
+
+def test_coasting_checks_its_times():
+    with pytest.raises(ParameterError, match="t_stop"):
+        stepping.coasting(make_bench(), t_stop=0.02, duration=0.01)
+
+
+@pytest.mark.slow
+def test_scanning_response_time_follows_the_local_slope(case):
+    """The same K_d is slower on the minimal slope a_m than on a0 and a_M (linear model): the
+    bench's 500 nm step, taken after a reversal, lies between a0 and a_m; on a0 the design is
+    already slower than the paper's 1.2 ms (our weights, the paper does not print its own)."""
+    _, q = case
+    name = "Fig 12 H∞ step on the linear model, {}: response time (5 %)"
+    t_m, t_0, t_M = (q[name.format(k)].ours for k in ("minimal slope a_m", "mean slope a0", "maximal slope a_M"))
+    assert t_M < t_0 < t_m
+    assert t_0 > 1.3 * 1.2
+    t500 = q["Fig 12 H∞ step 500 nm: response time (5 %)"].ours
+    assert t_0 < t500 < t_m
+
+
+@pytest.mark.slow
+def test_switch_transient_is_the_inherited_stepping_error(case):
+    """Vibration (I) is the error the stepping loop hands over: the peak after the switch exceeds
+    the error at the switching sample by less than two encoder counts, and the scanning loop
+    removes it within a few ms."""
+    _, q = case
+    peak = q["Fig 25 vibration (I) at the switch, with internal model"].ours
+    start = q["tracking error at the switching sample, with internal model"].ours
+    assert 0.0 <= peak - start < 10.0
+    assert q["time for the scanning loop to bring |x_s − x_r| within 20 nm after the switch"].ours < 10.0

@@ -108,7 +108,7 @@ def run_mixed(bench, K_d, g_n, ku: float, kf: float, duration: float, *, mode: s
     return bench.run_loop(attach, duration)
 
 
-def switch_metrics(res, window: float = 0.02) -> dict:
+def switch_metrics(res, window: float = 0.02, settle_band: float = 0.02) -> dict:
     """Switching instant, transient (I) and tracking figures of one mixed run.
 
     * ``t_switch``: first sample with m(t) < 1.2 µm;
@@ -116,6 +116,11 @@ def switch_metrics(res, window: float = 0.02) -> dict:
     * ``inherited``: peak |x_s − x_r| over the 2 ms before the switch (the stepping loop's
       error that the scanning loop takes over);
     * ``added``: ``transient`` − ``inherited``, what the switch itself adds (≤ 0: nothing);
+    * ``at_switch``: |x_s − x_r| at the switching sample (what the scanning loop starts from);
+    * ``median_before``: median |x_s − x_r| over the 100 ms before the switch (the stepping
+      loop's typical error, to set ``at_switch`` against);
+    * ``recovery``: time after the switch until |x_s − x_r| stays within ``settle_band`` µm
+      (within ``window``; NaN if it does not);
     * ``rms_after``: RMS |x_s − x_r| from 0.1 s after the switch to the end (positioning
       resolution while m(t) < 1.2 µm).
     """
@@ -124,15 +129,20 @@ def switch_metrics(res, window: float = 0.02) -> dict:
     e = x - xr
     below = np.flatnonzero(m < SWITCH_LEVEL)
     if below.size == 0:
-        return {k: math.nan for k in ("t_switch", "transient", "rms_after", "before", "inherited", "added")}
+        return {k: math.nan for k in ("t_switch", "transient", "rms_after", "before", "inherited", "added",
+                                      "at_switch", "recovery", "median_before")}
     ts = t[below[0]]
     k = (t >= ts) & (t < ts + window)
     kb = (t >= ts - 0.1) & (t < ts)
     ki = (t >= ts - 0.002) & (t < ts)
     ka = t >= ts + 0.1
     transient, inherited = float(np.abs(e[k]).max()), float(np.abs(e[ki]).max())
+    ek, tk = np.abs(e[k]), t[k]
+    out = np.flatnonzero(ek > settle_band)
+    recovery = 0.0 if out.size == 0 else (float(tk[out[-1] + 1] - ts) if out[-1] + 1 < tk.size else math.nan)
     return {"t_switch": float(ts), "transient": transient, "inherited": inherited, "added": transient - inherited,
-            "before": float(np.abs(e[kb]).max()), "rms_after": float(np.sqrt(np.mean(e[ka] ** 2)))}
+            "before": float(np.abs(e[kb]).max()), "rms_after": float(np.sqrt(np.mean(e[ka] ** 2))),
+            "at_switch": float(ek[0]), "recovery": recovery, "median_before": float(np.median(np.abs(e[kb])))}
 
 
 def mixed_experiments(bench, design: StepResult, hyst: StepResult, stepping: StepResult, *,
@@ -158,6 +168,14 @@ def mixed_experiments(bench, design: StepResult, hyst: StepResult, stepping: Ste
             f"peak after − peak |x_s − x_r| over the 2 ms before ({im['inherited'] * 1e3:.0f} nm, inherited from "
             "the stepping loop); ≤ 0: the switch adds nothing")
     out.add("vibration (I) added by the switch, K starts cold", cold["added"] * 1e3, None, "nm", "same measure")
+    out.add("tracking error at the switching sample, with internal model", im["at_switch"] * 1e3, None, "nm",
+            "|x_s − x_r| the scanning loop starts from: the stepping loop's error at that instant")
+    out.add("median tracking error over the 100 ms before the switch (stepping)", im["median_before"] * 1e3, None,
+            "nm", f"the stepping loop's typical error; the switching sample's is "
+            f"{im['at_switch'] / im['median_before']:.1f} × this" if im["median_before"] > 0 else
+            "the stepping loop's typical error")
+    out.add("time for the scanning loop to bring |x_s − x_r| within 20 nm after the switch", im["recovery"] * 1e3,
+            None, "ms", "with internal model")
     out.add("Fig 26 resolution with scanning (mixed, RMS error after switch)", im["rms_after"] * 1e3, 5.0, "nm",
             "RMS |x_s − x_r| from 0.1 s after the switch; paper: 'reaches the sensor resolution'")
     out.add("Fig 26 resolution without internal model (RMS error after switch)", cold["rms_after"] * 1e3, None,

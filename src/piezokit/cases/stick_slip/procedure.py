@@ -23,6 +23,7 @@ from scipy.signal import butter, find_peaks, lfilter
 
 from piezokit import sim
 from piezokit.cases.results import StepResult
+from piezokit.errors import ParameterError
 from piezokit.design import hinf_synthesis
 from piezokit.design.discretize import discretize_design
 from piezokit.design.plants import stick_slip_problem
@@ -226,7 +227,7 @@ def design_scanning(bench, ident: StepResult, hyst: StepResult) -> StepResult:
     out.add("robust stability ‖W_I T‖∞ (< 1: robust)", rs.peak, None, "", "eq 7")
     out.add("nominal closed-loop bandwidth", bw, None, "Hz", "−3 dB of T")
     out.data.update(g_n=g_n, w_i=w_i, weights=(w1, w2, wd, wt), problem=prob, design=des, rs=rs, K_d=kd,
-                    gamma_d=gamma_d, stable_d=stable_d, t_r=t_r, kbar=kbar)
+                    gamma_d=gamma_d, stable_d=stable_d, t_r=t_r, kbar=kbar, a_m=a_m, a_M=a_M, a0=a0)
     return out
 
 
@@ -285,5 +286,39 @@ def scanning_steps(bench, design: StepResult) -> StepResult:
         out.add(f"Fig 12 H∞ step {lab}: response time (5 %)", tr * 1e3, paper_t, "ms", "")
         out.add(f"Fig 12 H∞ step {lab}: overshoot", os_, paper_os, "%", "")
         out.add(f"Fig 12 H∞ step {lab}: static error", se, 1.2, "%", "paper: < 1.2 % for all axes")
+    for key, lab in (("a0", "mean slope a0"), ("a_m", "minimal slope a_m"), ("a_M", "maximal slope a_M")):
+        out.add(f"Fig 12 H∞ step on the linear model, {lab}: response time (5 %)",
+                1e3 * model_response_time(design, bench, design.data[key]), None, "ms",
+                "K_d on the ZOH-sampled nominal model scaled to this slope, with the identified delay; "
+                "any step size (linear)")
     out.data.update(result=res, base=base)
     return out
+
+
+def model_response_time(design: StepResult, bench, slope: float) -> float:
+    """5 % response time (s) of K_d on the nominal model whose static gain is ``slope`` (µm/V)
+    instead of a0: G_nx·slope/a0, ZOH-sampled at 25 kHz, behind the identified input delay.
+
+    The bench's loop gain follows the local slope of the hysteresis loop (between a_m and a_M,
+    Fig 6); this says how fast the same controller is on each linear approximation.
+
+    Parameters
+    ----------
+    design : StepResult
+        Output of :func:`design_scanning` (``g_n``, ``K_d``, ``t_r``, ``a0``).
+    bench : Bench
+        Supplies the sample period.
+    slope : float
+        µm/V, > 0.
+    """
+    if not (math.isfinite(slope) and slope > 0):
+        raise ParameterError(f"slope: expected a positive slope in µm/V, got {slope}")
+    d = design.data
+    dt = bench.dt
+    nk = int(round(d["t_r"] / dt))
+    g = control.sample_system(control.ss(d["g_n"]) * (slope / d["a0"]), dt, "zoh")
+    delay = control.tf([1.0], [1.0] + [0.0] * nk, dt)
+    T = control.feedback(g * delay * d["K_d"], 1)
+    t = np.arange(int(round(0.05 / dt))) * dt
+    y = np.asarray(control.step_response(T, t).outputs).ravel()
+    return _response_time(t, y, 0.0, 0.0, float(y[-1]))

@@ -15,6 +15,22 @@ bench limits (:func:`gain_ranges`), then a bounded Nelder-Mead refinement; it ke
 trial (final error < 50 nm, overshoot < 5 %) of smallest final error and raises
 :class:`~piezokit.errors.SynthesisError` when no trial is feasible. The gains are then kept for
 every reference.
+
+Criterion (our reading of "a good compromise between the positioning precision and the vibration
+damping", §4.2.2): both are constraints (final error < 50 nm, overshoot < 5 %), precision the
+objective. The other reading — damping the objective (least overshoot among the precise trials)
+— was run (seed 002, 48 trials): it picks K_u = 2.14 V/µm, K_f = 2.2·10⁵ Hz/µm, lowers the
+1 mm overshoot only from 11.4 to 10.7 µm, leaves the 100 / 50 µm response times at 7.7 / 6.8 ms
+(5 µm: 2.5 ms), and costs the precision the paper also reports: final errors of the short steps
+95–135 nm, stepping-only resolution 52 nm RMS (> 2 × the paper's 25 nm) and a 126 nm switch
+transient. It is not kept.
+
+What the law cannot do on this bench (measured, :func:`coasting`): at full speed the slider
+coasts ≈ 8 µm after the drive stops, so gains precise enough to keep stepping at 50 nm errors
+(K_u ≳ 2 V/µm: below it the sawtooth is too small to slip; K_f ≳ 10⁵ Hz/µm) start slowing
+only ≈ 2 µm before the target and overshoot every step ≥ 10 µm by ≈ 10 µm; gains that slow down
+early enough not to overshoot leave ≥ 0.4 µm of final error. The 100 µm and 50 µm response
+times include the way back from that overshoot.
 """
 
 from __future__ import annotations
@@ -215,7 +231,7 @@ def tune_gains(bench, a0: float, *, coarse: int = 5, max_refine: int = 24) -> Ga
        source: the bench is deterministic).
 
     The chosen gains are the feasible trial (:attr:`GainTrial.feasible`) of smallest final
-    error, ties broken by the response time.
+    error, ties broken by the response time (see the module text for this reading of §4.2.2).
 
     Parameters
     ----------
@@ -308,6 +324,51 @@ def full_speed(bench, duration: float = 0.012) -> float:
     return float(np.polyfit(t[k], x[k], 1)[0])
 
 
+def coasting(bench, t_stop: float = 0.006, duration: float = 0.012) -> float:
+    """How far the axis moves after a full-speed drive stops (µm), open loop.
+
+    The generator runs at its limits (5 V, 20 kHz, forward) until ``t_stop``; then its frequency
+    input drops to 0, which freezes the phase: the piezo voltage holds, the tip stands still,
+    and what the encoder still shows is the slider coasting on. It is the least overshoot of
+    any stepping law that drives at full speed until it reaches the target, and the distance
+    before the target at which such a law must stop driving.
+
+    Parameters
+    ----------
+    bench : Bench
+        The axis.
+    t_stop : float
+        s, when the drive stops (> 0).
+    duration : float
+        s, run length (> ``t_stop``).
+
+    Raises
+    ------
+    ParameterError
+        If the times are not 0 < ``t_stop`` < ``duration``.
+    """
+    if not (0.0 < t_stop < duration):
+        raise ParameterError(f"t_stop: expected 0 < t_stop < duration = {duration}, got {t_stop}")
+    f_max = bench.sawtooth_max_frequency
+    tt = np.array([0.0, t_stop, t_stop + 1e-9, duration + 1.0])
+
+    def attach(w):
+        a, c = w.add, w.connect
+        saw = a(sim.Sawtooth("coast_saw", ramp=bench.sawtooth_ramp, max_amplitude=bench.sawtooth_max_amplitude,
+                             max_frequency=f_max))
+        inputs = (bench.sawtooth_max_amplitude, (tt, np.array([f_max, f_max, 0.0, 0.0])), 1.0)
+        for k, val in enumerate(inputs):
+            src = a(sim.Source(val, f"coast_in{k}"))
+            c(src.output, saw.inputs[k])
+        amp = a(sim.Gain(bench.amplifier_gain, "coast_amp", unit="V"))
+        c(saw.output, amp.input)
+        c(amp.output, w.actuator)
+
+    res = bench.run_loop(attach, duration)
+    t, x = res.time, res["x"].ravel()
+    return float(np.mean(x[t > duration - 1e-3]) - np.interp(t_stop, t, x))
+
+
 def stepping_experiments(bench, a0: float) -> StepResult:
     """Gains searched on 1 mm (:func:`tune_gains`), then steps of 1 mm, 100 µm, 50 µm and 5 µm
     (Fig 20).
@@ -350,5 +411,16 @@ def stepping_experiments(bench, a0: float) -> StepResult:
             "the generator's limit; 0.95 mm / this speed bounds the 1 mm response time from below")
     out.add("1 mm response-time bound from the stepping speed", 0.95 / (v_max * 1e-3) * 1e3, 26.9, "ms",
             "0.95 mm / full speed: no gains can do better on this bench")
-    out.data.update(ku=ku, kf=kf, tuning=tuning, trials=tuning.trials, runs=runs, full_speed=v_max)
+    coast = coasting(bench)
+    out.add("open-loop coasting after a full-speed drive stops", coast, None, "µm",
+            "the slider runs on after the tip stops: more than the 5 % band of the 100 µm (5 µm) and 50 µm steps")
+    precise = [q for q in tuning.trials if q.final_error < FINAL_ERROR_LIMIT]
+    damped = [q for q in tuning.trials if q.overshoot < 0.05 * 100.0]
+    out.add("f/u gain search: least 1 mm overshoot of the trials within 50 nm", min(q.overshoot for q in precise),
+            None, "µm", f"the chosen gains keep the full 5 V amplitude until {bench.sawtooth_max_amplitude / ku:.1f} µm "
+            "from the target (5 V / K_u), then the slider coasts")
+    out.add("f/u gain search: least final error of the trials overshooting < 5 µm",
+            1e3 * min((q.final_error for q in damped), default=math.nan), None, "nm",
+            "gains that slow down early enough not to overshoot the 100 µm band stall short of the target")
+    out.data.update(ku=ku, kf=kf, tuning=tuning, trials=tuning.trials, runs=runs, full_speed=v_max, coasting=coast)
     return out
