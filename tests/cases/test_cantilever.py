@@ -294,7 +294,8 @@ def test_settling_band_is_the_one_the_weights_encode():
     assert float(np.squeeze(control.dcgain(w1w2))) == pytest.approx(150 / 6, rel=1e-6)
     for corner, spec in ((75.0, 0.040), (150.0, 0.020)):
         tmpl = corner / (s + corner)
-        assert step_metrics(tmpl, t_final=10 * spec, band=C.SETTLING_BAND).settling_time == pytest.approx(spec, rel=0.01)
+        ts5 = step_metrics(tmpl, t_final=10 * spec, band=C.SETTLING_BAND).settling_time
+        assert ts5 == pytest.approx(spec, rel=0.01)
         assert step_metrics(tmpl, t_final=10 * spec, band=0.02).settling_time > 1.25 * spec
 
 

@@ -101,7 +101,8 @@ def step_series(bench, ff: Feedforward, kd_y, kd_z) -> tuple[sim.SimulationResul
         base = np.mean(other[(t >= t0 - 0.02) & (t < t0)])
         cpl = float(np.max(np.abs(other[w] - base)))
         readings.append({"t0": t0, "axis": axis, "from": prev[axis], "to": v, "overshoot": rd.overshoot,
-                         "settling": rd.settling_time, "settling_2pct": rd2.settling_time, "static_error": static, "error_at_0.3s": tail,
+                         "settling": rd.settling_time, "settling_2pct": rd2.settling_time,
+                         "static_error": static, "error_at_0.3s": tail,
                          "coupling_peak": cpl})
         prev[axis] = v
     return res, readings

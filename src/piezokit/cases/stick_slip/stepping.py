@@ -417,8 +417,8 @@ def stepping_experiments(bench, a0: float) -> StepResult:
     precise = [q for q in tuning.trials if q.final_error < FINAL_ERROR_LIMIT]
     damped = [q for q in tuning.trials if q.overshoot < 0.05 * 100.0]
     out.add("f/u gain search: least 1 mm overshoot of the trials within 50 nm", min(q.overshoot for q in precise),
-            None, "µm", f"the chosen gains keep the full 5 V amplitude until {bench.sawtooth_max_amplitude / ku:.1f} µm "
-            "from the target (5 V / K_u), then the slider coasts")
+            None, "µm", f"the chosen gains keep the full 5 V amplitude until "
+            f"{bench.sawtooth_max_amplitude / ku:.1f} µm from the target (5 V / K_u), then the slider coasts")
     out.add("f/u gain search: least final error of the trials overshooting < 5 µm",
             1e3 * min((q.final_error for q in damped), default=math.nan), None, "nm",
             "gains that slow down early enough not to overshoot the 100 µm band stall short of the target")
