@@ -19,7 +19,8 @@ def _rows():
             Quantity("e paper zero", 0.1, 0.0, "%"),
             Quantity("f calibrated", 17.0, 17.0, "%", kind="calibrated"),
             Quantity("g design-fixed", 1.44, 1.43, "", kind="design-fixed"),
-            Quantity("h not finite", math.nan, 4.0, "")]
+            Quantity("h not finite", math.nan, 4.0, ""),
+            Quantity("i not identifiable", 5.0, 1.0, "", kind="not-identifiable")]
 
 
 def test_row_has_the_six_fields_in_order():
@@ -50,8 +51,10 @@ def test_step_result_add_passes_the_kind():
 
 def test_summary_counts_only_predicted_rows_with_a_paper_number():
     s = RS.summarize(_rows())
-    # independent count: deviations 0.05, 0.2, 1.0 are scored; d (no paper), e (paper 0), h (nan) are not
-    assert s == {"rows": 8, "predicted": 6, "calibrated": 1, "design-fixed": 1, "predicted_with_paper": 3,
+    # independent count: deviations 0.05, 0.2, 1.0 are scored; d (no paper), e (paper 0), h (nan),
+    # i (not identifiable) are not
+    assert s == {"rows": 9, "predicted": 6, "calibrated": 1, "design-fixed": 1, "not-identifiable": 1,
+                 "predicted_with_paper": 3,
                  "predicted_within_10pct": 1, "predicted_within_25pct": 2, "predicted_paper_zero": 1}
     assert "1 within 10 %" in RS.summary_text(s) and "2 within 25 %" in RS.summary_text(s)
 
@@ -64,13 +67,15 @@ def test_text_table_shows_the_kinds_apart():
     i_cal, i_fix = heads[1], heads[2]
     assert any("f calibrated" in line for line in lines[i_cal:i_fix])
     assert not any("f calibrated" in line for line in lines[:i_cal])
-    assert any("g design-fixed" in line for line in lines[i_fix:])
+    assert any("g design-fixed" in line for line in lines[i_fix:heads[3]])
+    assert any("i not identifiable" in line for line in lines[heads[3]:])
     assert lines[-1] == RS.summary_text(RS.summarize(_rows()))
 
 
 def test_html_tables_one_per_kind_and_the_summary(tmp_path):
     tables = RS.quantity_tables(_rows())
-    assert [t.title.split(" ")[0] for t in tables] == ["Predicted", "Calibrated", "Design-fixed", "Summary"]
+    assert [t.title.split(" ")[0] for t in tables] == ["Predicted", "Calibrated", "Design-fixed", "Not-identifiable",
+                                                       "Summary"]
     assert len(tables[0].rows) == 6 and tables[1].rows[0][0] == "f calibrated"
     html = write_html(Report("t", tables=tables), tmp_path / "r.html").read_text(encoding="utf-8")
     assert "g design-fixed" in html and "predicted_within_25pct" in html

@@ -12,6 +12,9 @@ note``. ``kind`` says what kind of number it is:
 * ``predicted`` — everything else: what the procedure produces from its measurements. Only
   these rows are scored (:func:`summarize`: how many are within 10 % and within 25 % of the
   paper's number).
+* ``not-identifiable`` — a fitted parameter that the paper's data do not determine (shown by
+  a test on data made with the paper's own model: e.g. seed 004's rate weights k_i); printed
+  beside the paper's value, not scored, the case compares model outputs instead.
 
 One renderer serves every case: :func:`text_table` (printed by ``piezokit reproduce``),
 :func:`quantity_tables` (the HTML report), :func:`case_result` (``results.json`` and
@@ -31,7 +34,7 @@ from piezokit.errors import ParameterError
 from piezokit.report.html import Table
 
 #: The kinds of reported number, in the order the report shows them.
-KINDS = ("predicted", "calibrated", "design-fixed")
+KINDS = ("predicted", "calibrated", "design-fixed", "not-identifiable")
 #: Relative deviations the summary counts predicted rows within.
 BANDS = (0.10, 0.25)
 #: What each kind means (the report prints it above each table).
@@ -39,6 +42,8 @@ KIND_TEXT = {
     "predicted": "produced by the procedure from its measurements (scored against the paper)",
     "calibrated": "plant settings taken from the paper and measured back (agree by construction)",
     "design-fixed": "set by the printed weights whatever the plant (agree by construction of the design)",
+    "not-identifiable": "fitted parameters the paper's data do not determine (a test on data made with the "
+                        "paper's model shows it); not scored",
 }
 
 
@@ -152,7 +157,9 @@ def summarize(quantities) -> dict:
 def summary_text(s: dict) -> str:
     """One line of :func:`summarize`'s counts."""
     return (f"{s['rows']} rows: {s['predicted']} predicted, {s['calibrated']} calibrated, "
-            f"{s['design-fixed']} design-fixed; of {s['predicted_with_paper']} predicted rows with a paper "
+            f"{s['design-fixed']} design-fixed"
+            + (f", {s['not-identifiable']} not identifiable" if s.get("not-identifiable") else "")
+            + f"; of {s['predicted_with_paper']} predicted rows with a paper "
             f"number, {s['predicted_within_10pct']} within 10 % and {s['predicted_within_25pct']} within 25 % "
             f"({s['predicted_paper_zero']} more have a paper value of 0 and are not scored)")
 

@@ -42,9 +42,10 @@ import control
 import numpy as np
 
 from piezokit import sim
+from piezokit.errors import SynthesisError
 from piezokit.hysteresis import error_metrics, hysteresis_ratio, simulate_rdpi
 from piezokit.ident.hyst_rdpi import fit_rdpi_inverse
-from piezokit.ident.preprocess import centre, median_filter
+from piezokit.ident.preprocess import median_filter
 from piezokit.scan import Grid, Spiral, compare_images, reconstruct
 
 #: Samples per record, abandoned at the start and kept (seed 004 §4).
@@ -73,11 +74,20 @@ class Identification:
     quantities: list = field(default_factory=list)
 
 
-def _preprocess(m):
-    """§3.1 and §4: median filter, keep samples N_DISCARD .. N_DISCARD + N_KEEP, centre."""
-    keep = slice(N_DISCARD, N_DISCARD + N_KEEP)
-    x = centre(median_filter(m.x, MEDIAN_WIDTH)[keep])
-    return m.u_x[keep].copy(), x
+def preprocess(x) -> np.ndarray:
+    """§3.1 and §4 on one sensor record: median filter, centred on the kept window.
+
+    Returns the whole filtered record (N_RECORD samples) shifted so that samples
+    N_DISCARD .. N_DISCARD + N_KEEP are symmetric around zero ("aligned to be symmetric around
+    zero"). The fit scores only those samples (``skip = N_DISCARD``) but runs the model over
+    the whole record, so the play memory at the first kept sample is set by the history, as
+    the scanner's is. (Until issue 11 the fit started the model from zero memory at the first
+    kept sample: on data made exactly with Table 1 that alone put c2 and g2/g1² 60-70 % off,
+    see :mod:`piezokit.cases.afm.identifiability`.)
+    """
+    xf = median_filter(x, MEDIAN_WIDTH)
+    k = xf[N_DISCARD:N_DISCARD + N_KEEP]
+    return xf - 0.5 * (k.max() + k.min())
 
 
 def identify(bench, *, refine: bool = True) -> Identification:
@@ -88,18 +98,18 @@ def identify(bench, *, refine: bool = True) -> Identification:
     u2 = 50 * np.sin(8 * np.pi * t) + 50 * np.sin(46 * np.pi * t) + 50 * np.sin(70 * np.pi * t)  # eq 9
     u3 = 40 * np.sin(2 * np.pi * 10 * t) + 40 * np.sin(2 * np.pi * 17 * t) + 40 * np.sin(2 * np.pi * 29 * t)
     raw = {k: bench.measure(u) for k, u in (("step1", u1), ("step2", u2), ("verify", u3))}
-    rec = {k: _preprocess(m) for k, m in raw.items()}
+    full = {k: (m.u_x, preprocess(m.x)) for k, m in raw.items()}
+    keep = slice(N_DISCARD, N_DISCARD + N_KEEP)
+    rec = {k: (u[keep].copy(), y[keep].copy()) for k, (u, y) in full.items()}
     (a1, y1), (a2, y2), (a3, y3) = rec["step1"], rec["step2"], rec["verify"]
     # refine=True runs the paper's steps I-III first (info["step_rms"]["III"] is the plain
     # three-step result, the model kept when info["chosen"] == "III"), then the restarts.
-    fit = fit_rdpi_inverse(a1, y1, dt, a2, y2, dt, n=10, m=5, q=3, refine=refine)
+    fit = fit_rdpi_inverse(full["step1"][0], full["step1"][1], dt, full["step2"][0], full["step2"][1], dt,
+                           n=10, m=5, q=3, skip=N_DISCARD, refine=refine)
     best = fit
-    # the model runs over the whole verification record (centred with the kept window's shift),
-    # so its play memory is set by the history like the scanner's; compared on the kept window
-    keep = slice(N_DISCARD, N_DISCARD + N_KEEP)
-    xf = median_filter(raw["verify"].x, MEDIAN_WIDTH)
-    xk = xf[keep]
-    u_hat = simulate_rdpi(best.model, xf - 0.5 * (xk.max() + xk.min()), dt).output[keep]
+    # the model runs over the whole verification record, so its play memory is set by the
+    # history like the scanner's; compared on the kept window
+    u_hat = simulate_rdpi(best.model, full["verify"][1], dt).output[keep]
     rms_pct, max_pct = error_metrics(a3, u_hat)
     verification = {"u": a3, "y": y3, "u_hat": u_hat, "rms_pct": rms_pct, "max_pct": max_pct,
                     "rms_v": float(np.sqrt(np.mean((u_hat - a3) ** 2)))}
@@ -115,16 +125,17 @@ def feedforward_model(ident: Identification):
     return ident.fit.model
 
 
-def _pid_system(dt: float) -> control.StateSpace:
-    """C(z) = P_G + I_G z/(z-1) (+ D_G (z-1)/z), V per µm at the sample, period dt."""
-    pi = control.tf([P_G + I_G, -P_G], [1.0, -1.0], dt)
-    d = control.tf([D_G, -D_G], [1.0, 0.0], dt)
-    return control.ss(pi + d if D_G else pi)
+def _pid_system(dt: float, gains=(P_G, I_G, D_G)) -> control.StateSpace:
+    """C(z) = P + I z/(z-1) (+ D (z-1)/z), V per µm at the sample, period dt; ``gains`` = (P, I, D)."""
+    p, i, dg = (float(v) for v in gains)
+    pi = control.tf([p + i, -p], [1.0, -1.0], dt)
+    d = control.tf([dg, -dg], [1.0, 0.0], dt)
+    return control.ss(pi + d if dg else pi)
 
 
-def _attach(strategy: str, model, ref_sample: np.ndarray, lever: float, dt: float):
+def _attach(strategy: str, model, ref_sample: np.ndarray, lever: float, dt: float, gains=(P_G, I_G, D_G)):
     """Controller for ``strategy`` on the [x, y] reference ``ref_sample`` (µm at the sample,
-    one row per 50 µs step)."""
+    one row per 50 µs step); ``gains`` = the PID's (P, I, D)."""
 
     def attach(w):
         ref = w.add(sim.Source(ref_sample, "ref", width=2, unit="um"))
@@ -145,7 +156,7 @@ def _attach(strategy: str, model, ref_sample: np.ndarray, lever: float, dt: floa
             if strategy in ("pid", "piinv_pid"):
                 meas = w.add(sim.Gain(lever, f"ms_{ax}", unit="um"))
                 err = w.add(sim.Sum("+-", f"e_{ax}", unit="um"))
-                pid = w.add(sim.LTI(_pid_system(dt), f"pid_{ax}", unit="V"))
+                pid = w.add(sim.LTI(_pid_system(dt, gains), f"pid_{ax}", unit="V"))
                 w.connect(w.sensor[i], meas.input)
                 w.connect(ref.output[i], err.inputs[0])
                 w.connect(meas.output, err.inputs[1])
@@ -212,13 +223,15 @@ class Imaging:
     truth_period: float
 
 
-def image(bench, ident: Identification, *, pixels: int = 200) -> Imaging:
+def image(bench, ident: Identification, *, pixels: int = 200, strategies=STRATEGIES,
+          gains=(P_G, I_G, D_G)) -> Imaging:
     """Spiral scan of the stripe grating under the four strategies of Fig. 9.
 
     The image is assembled on the *reference* coordinates (where the AFM believes the tip is),
     from the topography channel; it is compared with the grating's datasheet surface on the
     disc the spiral covers (cells without samples are filled, cells outside the disc are
-    compared too, so a distorted scan is penalised everywhere).
+    compared too, so a distorted scan is penalised everywhere). ``strategies`` and the PID
+    ``gains`` (P, I, D) default to the paper's.
     """
     dt = bench.dt
     model = feedforward_model(ident)
@@ -230,8 +243,8 @@ def image(bench, ident: Identification, *, pixels: int = 200) -> Imaging:
     r = spiral.radius / np.sqrt(2.0)                              # square inside the disc
     grid = Grid.from_bounds((-r, r, -r, r), pixels)
     images, comps, trk = {}, {}, {}
-    for s in STRATEGIES:
-        res = bench.run_loop(_attach(s, model, ref, bench.lever, dt), (steps - 1) * dt)
+    for s in strategies:
+        res = bench.run_loop(_attach(s, model, ref, bench.lever, dt, gains), (steps - 1) * dt)
         z = res["Z"][:steps]
         img = reconstruct(xr, yr, z, grid, fill="nearest")
         images[s] = img
@@ -241,3 +254,73 @@ def image(bench, ident: Identification, *, pixels: int = 200) -> Imaging:
         trk[s] = float(np.sqrt(np.mean(ex**2 + ey**2)))
     truth = reconstruct(xr, yr, bench.sample.height(xr, yr), grid, fill="nearest")
     return Imaging(spiral, images, comps, trk, truth, bench.sample.period * 1e6)
+
+
+def spiral_reference(dt: float) -> np.ndarray:
+    """The §4.3 spiral as an [x, y] reference, µm at the sample, one row per sample of ``dt``."""
+    spiral = Spiral.seed004()
+    t = np.arange(int(np.ceil(spiral.duration / dt)) + 1) * dt
+    xr, yr = spiral.reference(t)
+    return np.column_stack([xr, yr]) * 1e6
+
+
+#: Integral gains tried by :func:`tune_integral_gain` (V/µm per sample): the paper's I_G = 0.2
+#: halved seven times (0.2 ... 0.0016).
+I_CANDIDATES = tuple(I_G / 2**k for k in range(8))
+
+
+@dataclass(frozen=True)
+class GainSearch:
+    """Result of :func:`tune_integral_gain`.
+
+    Attributes
+    ----------
+    candidates : tuple of (float, float)
+        (I_G, measured x-y RMS spiral error at the sample, µm) per candidate, P_G and D_G the paper's.
+    baseline_rms : float
+        The same error with PIINV alone (µm).
+    best : float
+        The I_G with the lowest measured error.
+    best_rms : float
+        Its error (µm), below ``baseline_rms`` (else :func:`tune_integral_gain` raises).
+    """
+
+    candidates: tuple
+    baseline_rms: float
+    best: float
+    best_rms: float
+
+
+def _spiral_rms(bench, strategy: str, model, ref: np.ndarray, gains) -> float:
+    n = ref.shape[0]
+    res = bench.run_loop(_attach(strategy, model, ref, bench.lever, bench.dt, gains), (n - 1) * bench.dt)
+    ex = bench.lever * res["X"][:n] - ref[:, 0]
+    ey = bench.lever * res["Y"][:n] - ref[:, 1]
+    return float(np.sqrt(np.mean(ex**2 + ey**2)))
+
+
+def tune_integral_gain(bench, ident: Identification, candidates=I_CANDIDATES) -> GainSearch:
+    """Not in seed 004: the PID's integral gain of PIINV + PID chosen on the bench, by experiment.
+
+    Each candidate I_G (P_G = 0.15, D_G = 0 as printed) runs the §4.3 spiral once; the score is
+    the x-y RMS error *measured by the capacitive sensors* (no knowledge of the grating or of
+    the plant). The identified model has no linear dynamics (the paper identifies none), so a
+    model-based tuning cannot see the tube's resonance that limits the gain: on the bench the
+    loop with I_G = 0.2 is within a factor of about 1.6 of instability, and its sensitivity
+    peak amplifies the feedforward's error at the spiral's inner turns (hundreds of Hz).
+
+    Raises
+    ------
+    SynthesisError
+        When no candidate beats PIINV alone on the measured error.
+    """
+    ref = spiral_reference(bench.dt)
+    model = feedforward_model(ident)
+    base = _spiral_rms(bench, "piinv", model, ref, (P_G, I_G, D_G))
+    cands = tuple((float(i), _spiral_rms(bench, "piinv_pid", model, ref, (P_G, i, D_G))) for i in candidates)
+    finite = [c for c in cands if np.isfinite(c[1])]
+    best = min(finite, key=lambda c: c[1]) if finite else (float("nan"), float("inf"))
+    if not best[1] < base:
+        raise SynthesisError(f"PID integral gain: none of {len(cands)} candidates beats PIINV alone on the "
+                             f"spiral (best {best[1]:.3f} µm vs {base:.3f} µm)")
+    return GainSearch(cands, base, best[0], best[1])
