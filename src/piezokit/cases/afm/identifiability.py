@@ -97,20 +97,28 @@ def table1_outputs(model: RDPIInverseParams, u, dt: float = DT, y_lim: float = 4
     return out
 
 
-def table1_model(max_iter: int = 50) -> RDPIInverseParams:
+def table1_model(max_iter: int = 30) -> RDPIInverseParams:
     """Table 1 with thresholds at the fixed point r_i = (i-1)·Y/10, Y = max|y| of the §4.1 records.
 
-    The thresholds depend on the data's max|y| (paper, after eq 1), and y on the thresholds;
-    the iteration from Y = 2.4 µm converges to Y = 2.4214 µm (eq 9 sets it) in about 12 steps.
+    The thresholds depend on the data's max|y| (paper, after eq 1), and y on the thresholds.
+    Y is set by eq 9 (the 5 Hz record stays below it, checked); the secant method on
+    h(Y) = max|y(Y)| − Y from Y = 2.4 µm converges to Y = 2.4214 µm in a few steps.
     """
     u = _voltages()
-    y_max = 2.4
+
+    def h(y_max):
+        return float(np.abs(table1_outputs(RDPIInverseParams.seed004(y_max=y_max), u["step2"])).max()) - y_max
+
+    y0, y1 = 2.4, 2.45
+    h0, h1 = h(y0), h(y1)
     for _ in range(max_iter):
-        m = RDPIInverseParams.seed004(y_max=y_max)
-        new = max(np.abs(table1_outputs(m, u[k])).max() for k in ("step1", "step2"))
-        if abs(new - y_max) <= 1e-10:
+        if abs(h1) <= 1e-10:
+            m = RDPIInverseParams.seed004(y_max=y1)
+            if np.abs(table1_outputs(m, u["step1"])).max() > y1:
+                raise ParameterError("the 5 Hz record exceeds eq 9's max|y|: the fixed point is not eq 9's")
             return m
-        y_max = new
+        y0, y1 = y1, y1 - h1 * (y1 - y0) / (h1 - h0)
+        h0, h1 = h1, h(y1)
     raise ParameterError(f"max_iter: the threshold fixed point did not converge in {max_iter} steps")
 
 
@@ -154,7 +162,7 @@ class Sensitivity:
     def step(self, i: int, max_relative: float) -> np.ndarray:
         """Parameters moved along direction ``i`` so that the largest relative change is ``max_relative``."""
         v = self.directions[:, i]
-        return self.theta * (1.0 + max_relative * v / np.abs(v).max())
+        return self.theta + np.abs(self.theta) * (max_relative * v / np.abs(v).max())
 
     def top(self, i: int, count: int = 4) -> list:
         """The ``count`` parameters that dominate direction ``i``, as (name, component)."""

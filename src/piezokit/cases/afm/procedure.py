@@ -291,7 +291,8 @@ class GainSearch:
     best_rms: float
 
 
-def _spiral_rms(bench, strategy: str, model, ref: np.ndarray, gains) -> float:
+def spiral_rms(bench, strategy: str, model, ref: np.ndarray, gains) -> float:
+    """One run of ``ref`` under ``strategy`` with PID ``gains``; x-y RMS error from the sensors (µm at the sample)."""
     n = ref.shape[0]
     res = bench.run_loop(_attach(strategy, model, ref, bench.lever, bench.dt, gains), (n - 1) * bench.dt)
     ex = bench.lever * res["X"][:n] - ref[:, 0]
@@ -316,8 +317,8 @@ def tune_integral_gain(bench, ident: Identification, candidates=I_CANDIDATES) ->
     """
     ref = spiral_reference(bench.dt)
     model = feedforward_model(ident)
-    base = _spiral_rms(bench, "piinv", model, ref, (P_G, I_G, D_G))
-    cands = tuple((float(i), _spiral_rms(bench, "piinv_pid", model, ref, (P_G, i, D_G))) for i in candidates)
+    base = spiral_rms(bench, "piinv", model, ref, (P_G, I_G, D_G))
+    cands = tuple((float(i), spiral_rms(bench, "piinv_pid", model, ref, (P_G, i, D_G))) for i in candidates)
     finite = [c for c in cands if np.isfinite(c[1])]
     best = min(finite, key=lambda c: c[1]) if finite else (float("nan"), float("inf"))
     if not best[1] < base:

@@ -11,9 +11,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
+from piezokit.cases.afm import identifiability as I
 from piezokit.cases.afm import procedure as P
 from piezokit.cases.afm.plant import make_bench
 from piezokit.cases.results import Quantity, write_results
+from piezokit.hysteresis import hysteresis_ratio, simulate_rdpi
 from piezokit.hysteresis.rate_dependent_pi import _SEED004_B, _SEED004_C, _SEED004_G, _SEED004_K
 
 READINGS = (
@@ -55,7 +59,7 @@ READINGS = (
 _PAPER_ERR_BOUND = 2.0   # "tracking error mostly less than 2 µm" (Figs. 6-7)
 
 
-def _quantities(ident, tracking, imaging) -> list:
+def _quantities(ident, tracking, imaging, extra) -> list:
     q = []
     rec, fit = ident.records, ident.fit
     add = lambda *a, kind="predicted": q.append(Quantity(*a, kind=kind))  # noqa: E731
@@ -76,19 +80,67 @@ def _quantities(ident, tracking, imaging) -> list:
     v = ident.verification
     add("model verification RMS error (Fig. 5)", v["rms_pct"], None, "% of u range", "paper: 'coincides very well'")
     m = fit.model
+    study = extra["study"]
+    err = dict(zip(I.INVARIANTS, study.relative_error))
+
+    def param(name, ours, paper, unit, note):
+        e = err[name]
+        if e > I.TOLERANCE:
+            add(name, ours, paper, unit, f"{note}; on Table 1's own data + 5 nm it comes back {100 * e:.0f} % off "
+                "(identifiability study)", kind="not-identifiable")
+        else:
+            add(name, ours, paper, unit, f"{note}; identifiable (Table 1 data + 5 nm: {100 * e:.1f} % off), "
+                "but the plant is not Table 1")
+
     for i, c in enumerate(m.saturation):
-        add(f"c{i + 1}", c, float(_SEED004_C[i]), "µm^(1-j)", "saturation S (identifiable)")
+        param(f"c{i + 1}", c, float(_SEED004_C[i]), "µm^(1-j)", "saturation S")
     g = m.polynomial
-    add("g2/g1²", g[1] / g[0] ** 2, float(_SEED004_G[1] / _SEED004_G[0] ** 2), "1/V", "gauge invariant")
-    add("g3/g1³", g[2] / g[0] ** 3, float(_SEED004_G[2] / _SEED004_G[0] ** 3), "1/V²", "gauge invariant")
+    param("g2/g1²", g[1] / g[0] ** 2, float(_SEED004_G[1] / _SEED004_G[0] ** 2), "1/V", "gauge invariant")
+    param("g3/g1³", g[2] / g[0] ** 3, float(_SEED004_G[2] / _SEED004_G[0] ** 3), "1/V²", "gauge invariant")
     for i, gi in enumerate(g):
-        add(f"g{i + 1}", gi, float(_SEED004_G[i]), "", "gauge-dependent (see readings)")
+        add(f"g{i + 1}", gi, float(_SEED004_G[i]), "", "exact gauge of eq 5: (k, b, g_l) -> (αk, αb, g_l/α^l) "
+            "leaves û unchanged", kind="not-identifiable")
     for i in range(m.n):
-        add(f"g1·b{i + 1}", g[0] * m.offsets[i], float(_SEED004_G[0] * _SEED004_B[i]), "V/µm",
-            f"threshold {m.thresholds[i]:.3f} µm (paper's not printed)")
+        param(f"g1·b{i + 1}", g[0] * m.offsets[i], float(_SEED004_G[0] * _SEED004_B[i]), "V/µm",
+              f"threshold {m.thresholds[i]:.3f} µm")
     for i in range(m.n):
-        add(f"g1·k{i + 1}", 1e4 * g[0] * m.slopes[i], float(1e4 * _SEED004_G[0] * _SEED004_K[i]), "1e-4 V s/µm²",
-            "rate weights; poorly determined one by one")
+        param(f"g1·k{i + 1}", 1e4 * g[0] * m.slopes[i], float(1e4 * _SEED004_G[0] * _SEED004_K[i]),
+              "1e-4 V s/µm²", "rate weight")
+    # the identified model's outputs beside Table 1's (the fixed-point thresholds), on held-out inputs
+    truth = study.truth
+    t = np.arange(P.N_RECORD) * I.DT
+    keep = slice(P.N_DISCARD, P.N_RECORD)
+    for f_hz in (5.0, 35.0):
+        y = np.sin(2 * np.pi * f_hz * t)
+        uo, ut = (simulate_rdpi(x, y, I.DT).output[keep] for x in (m, truth))
+        add(f"PIINV loop h/H, ±1 µm {f_hz:g} Hz sine", 100 * hysteresis_ratio(y[keep], uo),
+            100 * hysteresis_ratio(y[keep], ut), "%", "the identified model's (y → û) loop vs Table 1's with "
+            "thresholds on max|y| = 2.42 µm (the fixed point on the §4.1 records); "
+            + ("the plant was fitted to Table 1's 5 Hz loops with thresholds on 1.3 µm, whose loop is wider"
+               if f_hz == 5.0 else "rate dependence: the plant's amplifier lag widens its loop"))
+    for label, freqs in P.TRACKING:
+        y = P.TRACK_AMPLITUDE / I.LEVER * sum(np.sin(2 * np.pi * f * t) for f in freqs)
+        uo, ut = (simulate_rdpi(x, y, I.DT).output[keep] for x in (m, truth))
+        add(f"PIINV û on the {label} reference: RMS", float(np.sqrt(np.mean(uo**2))),
+            float(np.sqrt(np.mean(ut**2))), "V", "the feedforward's voltage for the reference at the sensor; "
+            "paper = Table 1's (compares outputs, not parameters)")
+        add(f"PIINV û − Table 1's û on the {label} reference: RMS", 100 * float(np.sqrt(np.mean((uo - ut) ** 2)))
+            / float(np.ptp(ut)), None, "% of range", "")
+    # the identifiability study: Table 1's own data, 5 nm sensor noise, the case's preprocessing and fit
+    note = f"Table 1 data + {1e3 * study.noise_rms:g} nm noise, the case's preprocessing and fit"
+    add("identifiability: gauge-free parameters back within 5 %", float(study.recovered.sum()), None,
+        f"of {len(I.INVARIANTS)}", note)
+    add("identifiability: g1·k_i back within 5 %", float(study.recovered[:10].sum()), None, "of 10", note)
+    add("identifiability: directions a 5 % move hides below the noise", float(study.unidentifiable), None,
+        "of 28", "eigenvectors of JᵀJ at Table 1; output change < residual floor")
+    add("identifiability: directions with σ > 5 %", float(study.undetermined), None, "of 28",
+        "floor / (√N · output sensitivity); includes the exact gauge")
+    add("identifiability: residual floor (Table 1 on its noisy data)", study.residual_floor, None, "V", note)
+    add("identifiability: fitted model residual", study.fit_rms, None, "V", note)
+    add("identifiability: Table 1's whole rate term", study.rate_term_rms, None, "V RMS", "g1·Σ k_i ẏ F_i on eq 9")
+    for name, v in study.held_out.items():
+        add(f"identifiability: held-out û error, {name}", 100 * v / study.held_out_range[name], None,
+            "% of range", f"RMS û_fit − û_Table1 = {v:.3f} V; {note}")
     for label, _ in P.TRACKING:
         paper = _PAPER_ERR_BOUND if label != "beyond" else None
         for st in P.STRATEGIES:
@@ -108,16 +160,41 @@ def _quantities(ident, tracking, imaging) -> list:
         add(f"image {P.LABELS[st]}: correlation with grating", c.correlation, None, "", "Fig. 9 (qualitative)")
         add(f"image {P.LABELS[st]}: RMS error", c.rms_error_percent, None, "% of depth", "plane-levelled")
         add(f"spiral {P.LABELS[st]}: RMS position error", imaging.tracking_rms[st], None, "µm", "x-y, at the sample")
+    search, tuned = extra["search"], extra["tuned"]
+    add("PID I_G for the spiral, tuned on the bench", search.best, None, "V/µm per sample",
+        f"not in the paper: {len(search.candidates)} candidates 0.2/2^k, P_G, D_G as printed, scored by the "
+        "sensors' spiral RMS")
+    ratio = extra["double_rms"] / imaging.tracking_rms["piinv_pid"]
+    add("spiral PIINV + PID at 2 × the paper's I_G: RMS position error", extra["double_rms"], None, "µm",
+        (f"{ratio:.0f}x the error at the paper's I_G: the loop diverges, the paper's I_G is within a factor 2 of "
+         "instability on our scanner (its 850 Hz mode, ζ = 0.04)") if ratio > 10 else
+        f"{ratio:.1f}x the error at the paper's I_G: bounded")
+    c = tuned.comparisons["piinv_pid"]
+    add("image PIINV + PID (tuned I_G): correlation with grating", c.correlation, None, "",
+        f"I_G = {search.best:.4g}")
+    add("spiral PIINV + PID (tuned I_G): RMS position error", tuned.tracking_rms["piinv_pid"], None, "µm",
+        "x-y, at the sample")
     return q
 
 
 def run(*, seed: int = 1):
-    """Run the procedure on a fresh bench; return (identification, tracking, imaging, quantities)."""
+    """Run the procedure on a fresh bench; return (identification, tracking, imaging, quantities).
+
+    Besides the paper's steps: the PID integral gain tuned on the bench for the spiral
+    (:func:`~piezokit.cases.afm.procedure.tune_integral_gain`) and its image, one spiral at twice
+    the paper's I_G, and the identifiability study on Table 1's own data
+    (:func:`piezokit.cases.afm.identifiability.study`, which involves no bench).
+    """
     bench = make_bench(seed)
     ident = P.identify(bench)
     tracking = P.track(bench, ident)
     imaging = P.image(bench, ident)
-    return ident, tracking, imaging, _quantities(ident, tracking, imaging)
+    search = P.tune_integral_gain(bench, ident)
+    tuned = P.image(bench, ident, strategies=("piinv_pid",), gains=(P.P_G, search.best, P.D_G))
+    double = P.spiral_rms(bench, "piinv_pid", P.feedforward_model(ident), P.spiral_reference(bench.dt),
+                          (P.P_G, 2 * P.I_G, P.D_G))
+    extra = {"search": search, "tuned": tuned, "double_rms": double, "study": I.study(seed=seed)}
+    return ident, tracking, imaging, _quantities(ident, tracking, imaging, extra)
 
 
 def reproduce(out_dir: Path, *, as_json: bool = False) -> dict:
