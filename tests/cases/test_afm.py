@@ -140,3 +140,45 @@ def test_json_has_every_reported_quantity(run):
     for name in expected:
         assert name in q, name
     assert q["c1"]["paper"] == 0.9577 and q["spiral scan duration"]["paper"] == 23.0
+
+
+# -- PIINV + PID vs PIINV on the spiral (issue 11) ---------------------------------------------
+
+@pytest.mark.slow
+def test_paper_pid_amplifies_the_inner_turns_and_removes_the_offset(run):
+    """With the paper's gains the PI removes PIINV's loop offset and helps on the outer turns
+    (< 73 Hz) but amplifies the error on the inner turns (> 290 Hz), its sensitivity peak near
+    the tube's mode; twice the paper's I_G diverges."""
+    _, _, q = run
+    ff, fb = "PIINV", "PIINV + PID"
+    assert abs(q[f"spiral {ff}: mean x error"]["ours"]) > 0.1
+    assert abs(q[f"spiral {fb}: mean x error"]["ours"]) < 0.03
+    inner = "RMS error, inner turns r < 2 µm"
+    outer = "RMS error, outer turns r > 8 µm"
+    assert q[f"spiral {fb}: {inner}"]["ours"] > 1.2 * q[f"spiral {ff}: {inner}"]["ours"]
+    assert q[f"spiral {fb}: {outer}"]["ours"] < q[f"spiral {ff}: {outer}"]["ours"]
+    double = q["spiral PIINV + PID at 2 × the paper's I_G: RMS position error"]["ours"]
+    assert double > 10 * q[f"spiral {fb}: RMS position error"]["ours"]
+
+
+@pytest.mark.slow
+def test_bench_tuned_integral_gain_makes_piinv_pid_the_best_image(run):
+    _, _, q = run
+    best = q["PID I_G for the spiral, tuned on the bench"]["ours"]
+    assert best < P.I_G and best in P.I_CANDIDATES
+    tuned = "PIINV + PID (tuned I_G)"
+    assert q[f"spiral {tuned}: RMS position error"]["ours"] < q["spiral PIINV: RMS position error"]["ours"]
+    assert q[f"image {tuned}: correlation with grating"]["ours"] > q["image PIINV: correlation with grating"]["ours"]
+    inner = "RMS error, inner turns r < 2 µm"
+    assert q[f"spiral {tuned}: {inner}"]["ours"] < q[f"spiral PIINV + PID: {inner}"]["ours"]
+
+
+def test_gain_tuning_raises_when_no_candidate_beats_the_feedforward():
+    from types import SimpleNamespace
+
+    from piezokit.errors import SynthesisError
+    from piezokit.hysteresis import RDPIInverseParams
+
+    ident = P.Identification({}, SimpleNamespace(model=RDPIInverseParams.seed004(y_max=2.4)), {})
+    with pytest.raises(SynthesisError, match="none of 1 candidates beats PIINV alone"):
+        P.tune_integral_gain(make_bench(3), ident, candidates=(4 * P.I_G,))

@@ -4,7 +4,8 @@ Steps (the paper's sections):
 
 1. :func:`identify` — §4.1: a 5 Hz, 150 V p-p sine (step I) and eq 9 (4 + 23 + 35 Hz, 50 V
    each; steps II-III), 60 000 samples of 50 µs each; §3.1/§4 preprocessing (median filter,
-   the first 20 000 samples abandoned, the following 40 000 kept, output centred); the
+   the first 20 000 samples abandoned from the cost, the following 40 000 scored, the output
+   centred on them; the model runs from the start of the record, see :func:`preprocess`); the
    three-step LM of eq 6-8 (n = 10, m = 5, cubic G); model verification on a third record
    (Fig. 5).
 2. :func:`track` — §4.2: eq 10 (7/13/19 Hz), eq 11 (21/26/33 Hz) and the 23/34/45 Hz sum
@@ -32,6 +33,9 @@ Readings (also in the report):
 * PIINV + PID: u = PIINV(r_sensor) + PID(r - lever·x) (Fig. 3: the two outputs add).
 * "Tracking error mostly less than 2 µm": read as the 95th percentile of |e| over the
   tracking window.
+
+Beyond the paper: :func:`tune_integral_gain` picks the PID's I_G for the spiral on the bench
+(the paper's I_G leaves the loop within a factor 2 of instability on the virtual tube).
 """
 
 from __future__ import annotations
@@ -213,7 +217,11 @@ def track(bench, ident: Identification) -> dict:
 
 @dataclass
 class Imaging:
-    """§4.3: the spiral, and per strategy the scan image and its comparison with the grating."""
+    """§4.3: the spiral, and per strategy the scan image and its comparison with the grating.
+
+    ``tracking_rms``, ``band_rms`` (per :data:`BANDS`) and ``mean_error`` ((x, y)) are the
+    x-y position errors measured by the sensors, µm at the sample.
+    """
 
     spiral: Spiral
     images: dict
@@ -221,6 +229,13 @@ class Imaging:
     tracking_rms: dict
     truth: object
     truth_period: float
+    band_rms: dict = field(default_factory=dict)
+    mean_error: dict = field(default_factory=dict)
+
+
+#: Radius bands of the spiral (µm at the sample) for :attr:`Imaging.band_rms`: the CLV spiral's
+#: angular rate is v / (2π r), so r < 2 µm is above ~290 Hz and r > 8 µm below ~73 Hz.
+BANDS = {"inner": (0.0, 2.0), "outer": (8.0, np.inf)}
 
 
 def image(bench, ident: Identification, *, pixels: int = 200, strategies=STRATEGIES,
@@ -242,7 +257,7 @@ def image(bench, ident: Identification, *, pixels: int = 200, strategies=STRATEG
     ref = np.column_stack([xr, yr]) * 1e6                        # µm at the sample
     r = spiral.radius / np.sqrt(2.0)                              # square inside the disc
     grid = Grid.from_bounds((-r, r, -r, r), pixels)
-    images, comps, trk = {}, {}, {}
+    images, comps, trk, bands, means = {}, {}, {}, {}, {}
     for s in strategies:
         res = bench.run_loop(_attach(s, model, ref, bench.lever, dt, gains), (steps - 1) * dt)
         z = res["Z"][:steps]
@@ -252,8 +267,12 @@ def image(bench, ident: Identification, *, pixels: int = 200, strategies=STRATEG
         ex = bench.lever * res["X"][:steps] - ref[:, 0]
         ey = bench.lever * res["Y"][:steps] - ref[:, 1]
         trk[s] = float(np.sqrt(np.mean(ex**2 + ey**2)))
+        rad = np.hypot(ref[:, 0], ref[:, 1])
+        bands[s] = {b: float(np.sqrt(np.mean((ex**2 + ey**2)[(rad >= lo) & (rad < hi)])))
+                    for b, (lo, hi) in BANDS.items()}
+        means[s] = (float(ex.mean()), float(ey.mean()))
     truth = reconstruct(xr, yr, bench.sample.height(xr, yr), grid, fill="nearest")
-    return Imaging(spiral, images, comps, trk, truth, bench.sample.period * 1e6)
+    return Imaging(spiral, images, comps, trk, truth, bench.sample.period * 1e6, bands, means)
 
 
 def spiral_reference(dt: float) -> np.ndarray:

@@ -31,8 +31,21 @@ READINGS = (
         "PID (P_G = 0.15, I_G = 0.2, D_G = 0): error in µm at the sample, output in V, discrete at 50 µs "
         "with I_G per sample (K_i = 4000 V/(µm s)); PIINV + PID add (Fig. 3). 'Mostly less than 2 µm' is "
         "read as the 95th percentile of |e| on samples 20 000-60 000. The median filter width (5) is not "
-        "given. The paper's k and b are not comparable one by one: only g1·k, g1·b, g2/g1², g3/g1³ and "
-        "c are identifiable (gauge of eq 5), and the thresholds depend on the data's max|y|."),),
+        "given. Preprocessing: median filter, the record centred on its kept window; the fit scores "
+        "samples 20 000-60 000 but runs the model from the start of the record (play memory from the "
+        "history). The paper's k and b are not comparable one by one: eq 5 has an exact gauge (only "
+        "g1·k, g1·b, g2/g1², g3/g1³ and c can be determined), and the thresholds depend on the data's "
+        "max|y| (Table 1 on the §4.1 records: 2.42 µm, a fixed point)."),),
+    ("Identifiability (issue 11)", (
+        "Records made exactly with Table 1 (its y solved sample by sample for the §4.1 voltages, "
+        "piezokit.cases.afm.identifiability): without noise, the case's fit gives Table 1 back to 1e-4 "
+        "relative. With the bench's 5 nm sensor noise, the gauge-free parameters that come back within "
+        "5 % are listed as predicted, the others (the rate weights g1·k_i among them; g1, g2, g3 for the "
+        "gauge) as not identifiable: along the weakest eigenvectors of JᵀJ at Table 1 (rate weights), a "
+        "50 % move changes û by less than 1/10 of the noise floor, and Table 1's whole rate term is "
+        "below that floor. Model outputs on held-out inputs come back to within 0.2 % of range, so the "
+        "report compares outputs: the identified PIINV's voltage for each tracking reference beside "
+        "Table 1's."),),
     ("The virtual scanner", (
         "Per axis: ±160 V range, a modified-PI hysteresis (12 plays + dead zones) fitted offline to the "
         "loops Table 1 produces (so h/H ≈ 20 % and ±1.2 µm at ±75 V, 5 Hz), two outer dead zones setting "
@@ -50,10 +63,14 @@ READINGS = (
         "widens from 20 % at 5 Hz to 24 % at 35 Hz through the amplifier lag (Table 1's model widens by "
         "0.2 %), and single k_i are poorly determined (they trade with each other). The spiral of §4.3 "
         "takes 2.0 s (200 turns at 3.69 mm/s over 11.8 µm); the paper's 23 s for the whole imaging "
-        "process cannot be reconciled with its own parameters. On the spiral, PIINV + PID is barely better "
-        "than PIINV: at the spiral's angular rate (50 Hz at the rim, hundreds of Hz near the centre) the "
-        "PID of §4.3 has little gain, which is also why PID alone is the worst image (twist), as in the "
-        "paper."),),
+        "process cannot be reconciled with its own parameters. On the spiral, PIINV + PID with the "
+        "paper's gains is worse than PIINV: its integrator removes PIINV's loop offset (-0.2 µm) and "
+        "helps on the outer turns (< 73 Hz), but with I_G = 0.2 per sample the loop is within a factor 2 "
+        "of instability on our scanner (850 Hz mode, ζ = 0.04; 2 × I_G diverges), so its sensitivity "
+        "peak amplifies the feedforward's error on the inner turns (> 290 Hz), and the image square "
+        "(r < 8.3 µm on the axes) is mostly inner. A bench search over I_G = 0.2/2^k (sensor-measured "
+        "spiral RMS) picks a far lower I_G, with which PIINV + PID is the best image, as in the paper. "
+        "PID alone is the worst image (twist), as in the paper."),),
 )
 
 _PAPER_ERR_BOUND = 2.0   # "tracking error mostly less than 2 µm" (Figs. 6-7)
@@ -160,6 +177,14 @@ def _quantities(ident, tracking, imaging, extra) -> list:
         add(f"image {P.LABELS[st]}: correlation with grating", c.correlation, None, "", "Fig. 9 (qualitative)")
         add(f"image {P.LABELS[st]}: RMS error", c.rms_error_percent, None, "% of depth", "plane-levelled")
         add(f"spiral {P.LABELS[st]}: RMS position error", imaging.tracking_rms[st], None, "µm", "x-y, at the sample")
+    for st, im, tag in (("piinv", imaging, ""), ("piinv_pid", imaging, ""),
+                        ("piinv_pid", extra["tuned"], " (tuned I_G)")):
+        lbl = P.LABELS[st] + tag
+        add(f"spiral {lbl}: RMS error, inner turns r < 2 µm", im.band_rms[st]["inner"], None, "µm",
+            "angular rate above ~290 Hz")
+        add(f"spiral {lbl}: RMS error, outer turns r > 8 µm", im.band_rms[st]["outer"], None, "µm",
+            "angular rate below ~73 Hz")
+        add(f"spiral {lbl}: mean x error", im.mean_error[st][0], None, "µm", "offset of the loop")
     search, tuned = extra["search"], extra["tuned"]
     add("PID I_G for the spiral, tuned on the bench", search.best, None, "V/µm per sample",
         f"not in the paper: {len(search.candidates)} candidates 0.2/2^k, P_G, D_G as printed, scored by the "
