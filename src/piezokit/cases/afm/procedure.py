@@ -105,7 +105,7 @@ def identify(bench, *, refine: bool = True) -> Identification:
     full = {k: (m.u_x, preprocess(m.x)) for k, m in raw.items()}
     keep = slice(N_DISCARD, N_DISCARD + N_KEEP)
     rec = {k: (u[keep].copy(), y[keep].copy()) for k, (u, y) in full.items()}
-    (a1, y1), (a2, y2), (a3, y3) = rec["step1"], rec["step2"], rec["verify"]
+    (a1, y1), (_, y2), (a3, y3) = rec["step1"], rec["step2"], rec["verify"]
     # refine=True runs the paper's steps I-III first (info["step_rms"]["III"] is the plain
     # three-step result, the model kept when info["chosen"] == "III"), then the restarts.
     fit = fit_rdpi_inverse(full["step1"][0], full["step1"][1], dt, full["step2"][0], full["step2"][1], dt,
