@@ -183,3 +183,22 @@ def test_current_step_true_current_is_safe(ds):
     rf = control.tf([1.0], [1.0 / mdl.w(mdl.table1.current_bw), 1.0])
     yf = control.step_response(control.series(rf, ti), tf).outputs.reshape(-1)
     assert yf.max() / yf[-1] < 1.05
+
+
+def test_mimo_synthesis_is_the_same_whatever_the_blas_thread_count():
+    """The γ bisection amplifies a different summation order: unpinned, one and two OpenBLAS
+    threads give different MIMO controllers (γ 1.0789 against 1.0831 here). ``designs`` pins
+    the pool to one thread, so the controller is bit-identical under any outer limit."""
+    from threadpoolctl import threadpool_limits
+
+    from piezokit.design.plants import stm_mimo_problem
+
+    prob = stm_mimo_problem(coupling="eq5")
+    out = {}
+    for n in (1, 2):
+        with threadpool_limits(limits=n):
+            d = D._synth(prob)
+        out[n] = (d.gamma, np.asarray(d.K.A), np.asarray(d.K.B), np.asarray(d.K.C), np.asarray(d.K.D))
+    assert out[1][0] == out[2][0]
+    for a, b in zip(out[1][1:], out[2][1:]):
+        assert np.array_equal(a, b)

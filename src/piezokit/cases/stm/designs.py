@@ -71,7 +71,16 @@ def block_diag(systems) -> control.StateSpace:
 
 
 def _synth(prob: HinfProblem) -> HinfDesign:
-    with warnings.catch_warnings():
+    """Verified, regularized synthesis of ``prob`` with the BLAS pool pinned to one thread.
+
+    Another number of BLAS threads sums in another order; the γ bisection amplifies the
+    difference (MIMO: γ 1.0789 with one OpenBLAS thread, 1.0831 with two), so a run, a
+    ``reproduce`` and a sweep worker would each get a different controller. With one thread
+    the controllers are the same whatever the machine's thread count (tests/cases/test_stm_model.py).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with warnings.catch_warnings(), threadpool_limits(limits=1):
         warnings.simplefilter("ignore")  # the RegularizationWarning is reported via .regularization
         return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, regularize=True)
 
