@@ -69,6 +69,19 @@ def test_reproduce_shortened_writes_report_and_json(tmp_path):
                                                               "current SD (eq 28)").index(label)]
         assert f"{traj}: current SD improvement, case III over II (§VI)" in rows
     assert rows["current step 0.25 → 0.5 nA, linear design loop (eq 13): overshoot (Fig 16)"]["ours"] < 5.0
+    # the true current of the nonlinear engine: < 5 % overshoot, settled within 0.5 ms (paper 0.2 ms)
+    assert rows["current step 0.25 → 0.5 nA, nonlinear engine, true i_t: overshoot (Fig 16)"]["ours"] < 5.0
+    assert rows["current step 0.25 → 0.5 nA, nonlinear engine, true i_t: 2 % settling (Fig 16)"]["ours"] <= 0.5
+    # the band row is the exact count, never a share rounded to 100 %
+    for traj in ("raster", "spiral", "lissajous"):
+        q = rows[f"{traj}, case III: time with the current outside ±5 %"]
+        k, n = (int(w) for w in q["note"].split(" logged")[0].split(" of "))
+        assert n > 0 and q["ours"] == pytest.approx(100 * k / n, abs=0, rel=1e-15)
+        assert f"{traj}, case III: largest deviation of the current from 0.5 nA" in rows
+        assert rows[f"{traj}, case III: MAE x, % of the x range"]["ours"] < 1.0
+    assert rows["continuous MIMO loop: delay margin (one delay on every control)"]["ours"] > 1.0
+    assert rows["digital SISO z loop, K by tustin, 0 sample of computation delay: lowest stable sample rate"][
+        "ours"] == 1000.0
     assert json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))["quantities"] == res["quantities"]
     html = (tmp_path / "report.html").read_text()
     for f in ("fig_raster_caseIII.png", "step.png", "topography_spiral.png"):

@@ -15,6 +15,13 @@ CASE_TEXT = {"I": "SISO H∞ + feedforward, WITHOUT cross-coupling",
              "III": "MIMO H∞ + feedforward, WITH cross-coupling"}
 
 
+def band_text(outside: int, samples: int) -> str:
+    """The ±5 % figure, never rounded to 100 % when a sample is outside."""
+    if outside == 0:
+        return f"all {samples} samples inside ±5 %"
+    return f"{outside} of {samples} samples outside ±5 % ({100 * outside / samples:.2g} %)"
+
+
 def case_figure(run, path: Path, *, every: int = 5) -> Path:
     """Six panels as the paper's Figs 7–15: (a)–(b) x and its error, (c)–(d) y and its error,
     (e) reference and actual path, (f) tunneling current with the ±5 % band."""
@@ -55,7 +62,7 @@ def case_figure(run, path: Path, *, every: int = 5) -> Path:
     fig.suptitle(f"{run.scenario.trajectory} scan, case {run.scenario.case}: {CASE_TEXT[run.scenario.case]}\n"
                  f"mean abs. error x {m['mae_x_nm']:.2f} nm, y {m['mae_y_nm']:.2f} nm; "
                  f"current SD {m['sd_z_pA']:.2f} pA; "
-                 f"{100 * m['in_band']:.1f} % inside ±5 %", fontsize=11)
+                 f"{band_text(m['samples_outside_band'], m['samples'])}", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -151,7 +158,8 @@ def write_reproduce_report(result: dict, quantities, figs, out_dir: Path) -> Pat
         note = "; ".join(f"{NOTE_LABELS.get(k, k)}: {v}" for k, v in r["notes"].items())
         rows.append((r["trajectory"], r["case"], f"{r['mae_x_nm']:.2f} ({r['mae_x_pct']:.2f} %)",
                      r["paper_mae_x_nm"], f"{r['mae_y_nm']:.2f} ({r['mae_y_pct']:.2f} %)", r["paper_mae_y_nm"],
-                     f"{r['sd_z_pA']:.2f}", r["paper_sd_z_pA"], f"{100 * r['in_band']:.1f} %", note))
+                     f"{r['sd_z_pA']:.2f}", r["paper_sd_z_pA"],
+                     band_text(r["samples_outside_band"], r["samples"]), f"{r['max_dev_pct']:.2f} %", note))
     imp = tuple((r["trajectory"], f"{r['improvement_pct']:.1f}", r["paper_improvement_pct"])
                 for r in result["improvement"])
     st = result["step"]
@@ -162,7 +170,8 @@ def write_reproduce_report(result: dict, quantities, figs, out_dir: Path) -> Pat
                  ("linear design loop (eq 13)", f"{st['linear']['settling_ms']:.3f}", f"{st['linear']['overshoot_pct']:.2f}"),
                  ("paper Fig 16", "≈0.2", "≈0"))
     var = tuple((v["reading"], v["case"], f"{v['scan_s']:g}", f"{v['mae_x_nm']:.2f}", f"{v['mae_y_nm']:.2f}",
-                 f"{v['sd_z_pA']:.2f}", f"{100 * v['in_band']:.1f} %") for v in result["variants"])
+                 f"{v['sd_z_pA']:.2f}", band_text(v["samples_outside_band"], v["samples"]))
+                for v in result["variants"])
     dsg = tuple((d["design"], d["order"], f"{d['gamma']:.3f}", d["paper_order"], d["paper_gamma"])
                 for d in result["designs"])
     rep = Report(
@@ -171,14 +180,14 @@ def write_reproduce_report(result: dict, quantities, figs, out_dir: Path) -> Pat
                f"{result['wall_s']:.0f} s wall. Notes beside a number explain differences of more than a factor 2."),
         tables=quantity_tables(quantities) + (Table("Ours vs paper Tables 2-4", ("trajectory", "case", "MAE x (nm, % of range)", "paper (nm)",
                                                    "MAE y (nm, % of range)", "paper (nm)", "current SD (pA)",
-                                                   "paper (pA)", "time in ±5 %", "note"), tuple(rows),
+                                                   "paper (pA)", "±5 % band", "largest deviation", "note"), tuple(rows),
                       note="MAE: mean absolute tracking error over the scan (eq 27). Current SD: standard "
-                           "deviation of the tunneling current (eq 28). Time in ±5 %: share of the scan with "
+                           "deviation of the tunneling current (eq 28). ±5 % band: logged samples of the scan with "
                            "the current within ±5 % of its 0.5 nA set-point."),
                 Table("Improvement of the current SD, III over II (%)", ("trajectory", "ours", "paper"), imp),
                 Table("Current step, case III", ("", "settling (2 %) ms", "overshoot %"), step_rows),
                 Table("Readings that change the result (raster)", ("reading", "case", "scan (s)", "MAE x (nm)",
-                                                                    "MAE y (nm)", "current SD (pA)", "time in ±5 %"),
+                                                                    "MAE y (nm)", "current SD (pA)", "±5 % band"),
                       var),
                 Table("H∞ designs", ("design", "order", "verified γ", "paper order", "paper γ"), dsg),
                 Table("Readings of the ambiguous text", ("item", "reading"), READINGS)),

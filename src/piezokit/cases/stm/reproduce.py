@@ -21,6 +21,7 @@ from piezokit.cases.results import case_result, print_table
 from piezokit.cases.stm import metrics as MT
 from piezokit.cases.stm import report as R
 from piezokit.cases.stm import rows as ROWS
+from piezokit.cases.stm import sampling as SM
 from piezokit.cases.stm import scenario as S
 from piezokit.cases.stm.designs import designs, loop_plant
 from piezokit.cases.stm.model import build_diagram
@@ -112,7 +113,8 @@ def _variant(label: str, sc, *, duration=None, short=None) -> dict:
     m = r.metrics
     return {"reading": label, "trajectory": sc.trajectory, "case": sc.case,
             "scan_s": duration or r.trajectory.duration, "mae_x_nm": m["mae_x_nm"],
-            "mae_y_nm": m["mae_y_nm"], "sd_z_pA": m["sd_z_pA"], "in_band": m["in_band"]}
+            "mae_y_nm": m["mae_y_nm"], "sd_z_pA": m["sd_z_pA"], "in_band": m["in_band"],
+            "samples": m["samples"], "samples_outside_band": m["samples_outside_band"]}
 
 
 def _variants(base: dict, short: float | None = None, runs: dict | None = None) -> list[dict]:
@@ -126,7 +128,8 @@ def _variants(base: dict, short: float | None = None, runs: dict | None = None) 
             m = runs[(traj, case)].metrics
             out.append({"reading": hp, "trajectory": traj, "case": case,
                         "scan_s": short or runs[(traj, case)].trajectory.duration,
-                        **{k: m[k] for k in ("mae_x_nm", "mae_y_nm", "sd_z_pA", "in_band")}})
+                        **{k: m[k] for k in ("mae_x_nm", "mae_y_nm", "sd_z_pA", "in_band", "samples",
+                                               "samples_outside_band")}})
             continue
         out.append(_variant(hp, dc.replace(sc, plant=dc.replace(sc.plant, coupling="high_pass")), short=short))
     r2, r3 = base[("raster", "II")], base[("raster", "III")]
@@ -172,9 +175,15 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
             row = {"trajectory": traj, "case": case, "scenario": scenario_name(traj, case),
                    "mae_x_nm": m["mae_x_nm"], "mae_y_nm": m["mae_y_nm"], "mae_x_pct": m["mae_x_pct"],
                    "mae_y_pct": m["mae_y_pct"], "sd_z_pA": m["sd_z_pA"], "in_band": m["in_band"],
-                   "max_dev_pct": m["max_dev_pct"],
+                   "max_dev_pct": m["max_dev_pct"], "max_dev_t_s": m["max_dev_t_s"],
+                   "samples": m["samples"], "samples_outside_band": m["samples_outside_band"],
+                   "log_interval_s": sc.sim.dt * sc.sim.log_every,
                    "paper_mae_x_nm": px, "paper_mae_y_nm": py, "paper_sd_z_pA": pz}
             spread = _gamma_spread(designs(sc.plant.coupling, sc.plant.frequency_unit))
+            if case == "III":  # the deterministic part of the deviation: the same run, noise off
+                q = S.simulate(dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=0.0)), duration=scan_duration)
+                row["noise_off_max_dev_pct"] = q.metrics["max_dev_pct"]
+                row["noise_off_max_dev_t_s"] = q.metrics["max_dev_t_s"]
             notes = {k: _why(traj, case, k, row[k], row[f"paper_{k}"], spread)
                      for k in ("mae_x_nm", "mae_y_nm", "sd_z_pA")}
             row["notes"] = {k: v for k, v in notes.items() if v}
@@ -200,7 +209,8 @@ def reproduce(out_dir: Path, *, as_json: bool = False, scan_duration: float | No
     R.step_figure(step.pop("curves"), out_dir / "step.png")
     figs.append(("step.png", "Step of the reference current, case III (paper Fig 16)"))
     variants = _variants(base, scan_duration, runs)
-    result = {"runs": rows, "improvement": improvement,
+    sampled = SM.stm_sampling(ds)
+    result = {"runs": rows, "improvement": improvement, "sampling": sampled,
               "step": {**step, "paper_settling_ms": PAPER_STEP["settling_ms"],
                        "paper_overshoot_pct": PAPER_STEP["overshoot_pct"]},
               "designs": ds.summary(), "variants": variants,

@@ -1,7 +1,7 @@
 """The rows of ``piezokit reproduce stm`` in the common schema of :mod:`piezokit.cases.results`.
 
 :func:`quantities` turns the detailed result that :func:`piezokit.cases.stm.reproduce.reproduce`
-assembles (runs, improvement, step, designs, reading variants) into :class:`Quantity` rows.
+assembles (runs, improvement, step, sampled controllers, designs, reading variants) into :class:`Quantity` rows.
 
 Kinds: the plant is the paper's own model (eq 1–15, Table 1), so no number here was set to
 match a result, with one exception: the sensor-noise level. The paper prints 10 mV/√Hz, which its
@@ -37,14 +37,44 @@ def _run_rows(r: dict) -> list[Quantity]:
             note = ("predicted from the noise level calibrated on the raster case I; " + note).rstrip("; ")
         out.append(Quantity(f"{where}: {label} (Table {_TABLE[r['trajectory']]})", r[key], r[f"paper_{key}"],
                             unit, note, kind=kind))
-    out.append(Quantity(f"{where}: time with the current in ±5 %", 100 * r["in_band"], None, "%",
-                        f"max deviation {r['max_dev_pct']:.1f} %; the paper asks < 5 % deviation"))
+    for a in "xy":
+        out.append(Quantity(f"{where}: MAE {a}, % of the {a} range", r[f"mae_{a}_pct"], None, "%",
+                            "the paper asks < 1 % (§IV-A)"))
+    k, n = r["samples_outside_band"], r["samples"]
+    out.append(Quantity(f"{where}: time with the current outside ±5 %", 100 * k / n, None, "%",
+                        f"{k} of {n} logged samples (one every {1e6 * r['log_interval_s']:g} µs); "
+                        "the paper asks none"))
+    note = f"at t = {r['max_dev_t_s']:.4f} s of the scan; the paper asks < 5 %"
+    if "noise_off_max_dev_pct" in r:
+        note += (f"; the same run without the sensor noise: {r['noise_off_max_dev_pct']:.2f} % "
+                 f"(at t = {r['noise_off_max_dev_t_s']:.4f} s)")
+    out.append(Quantity(f"{where}: largest deviation of the current from 0.5 nA", r["max_dev_pct"], None, "%",
+                        note))
+    return out
+
+
+def _sampling_rows(sm: dict) -> list[Quantity]:
+    """Rows of :func:`piezokit.cases.stm.sampling.stm_sampling` (no paper number: the paper
+    prints no sample rate)."""
+    out = []
+    for s in sm["sampled"]:
+        top = s.rates[-1]
+        note = (f"scanned {s.rates[0] / 1e3:g} kHz – {top / 1e6:g} MHz; stable at every scanned rate from "
+                "this one up" if s.lowest_stable_rate < float("inf") else
+                f"unstable at {top / 1e6:g} MHz (spectral radius {s.radius[-1]:.4f})")
+        out.append(Quantity(f"digital {s.design} loop, K by {s.method}, {s.delay_steps} sample of computation "
+                            "delay: lowest stable sample rate", s.lowest_stable_rate / 1e3, None, "kHz",
+                            note + "; the paper prints no sample rate"))
+    for name, tau in sm["delay_margin_s"].items():
+        out.append(Quantity(f"continuous {name} loop: delay margin (one delay on every control)", tau * 1e6,
+                            None, "µs", "bisection on Padé-delayed loops; the continuous controller keeps "
+                            "a 1 µs DAC/electronics delay" if tau > 1e-6 else "bisection on Padé-delayed loops"))
     return out
 
 
 def quantities(result: dict) -> list[Quantity]:
     """Rows of the detailed STM result ``result`` (keys ``runs``, ``improvement``, ``step``,
-    ``designs``, ``variants``), in that order."""
+    ``sampling``, ``designs``, ``variants``), in that order."""
     q = [row for r in result["runs"] for row in _run_rows(r)]
     for r in result["improvement"]:
         q.append(Quantity(f"{r['trajectory']}: current SD improvement, case III over II (§VI)", r["improvement_pct"],
@@ -56,6 +86,7 @@ def quantities(result: dict) -> list[Quantity]:
                           st["paper_settling_ms"], "ms", "case III, noise off"))
         q.append(Quantity(f"current step 0.25 → 0.5 nA, {label}: overshoot (Fig 16)", st[key]["overshoot_pct"],
                           st["paper_overshoot_pct"], "%", "paper ≈ 0; the paper requires < 5 %"))
+    q += _sampling_rows(result["sampling"])
     for d in result["designs"]:
         q.append(Quantity(f"H∞ design {d['design']}: order", d["order"], d["paper_order"], "", ""))
         q.append(Quantity(f"H∞ design {d['design']}: verified γ", d["gamma"], d["paper_gamma"], "",
@@ -64,5 +95,7 @@ def quantities(result: dict) -> list[Quantity]:
         where = f"variant '{v['reading']}', {v['trajectory']} case {v['case']} ({v['scan_s']:g} s)"
         for key, (label, unit) in METRICS.items():
             q.append(Quantity(f"{where}: {label}", v[key], None, unit, "a reading, not the paper's number"))
-        q.append(Quantity(f"{where}: time in ±5 %", 100 * v["in_band"], None, "%", "a reading"))
+        k, n = v["samples_outside_band"], v["samples"]
+        q.append(Quantity(f"{where}: time outside ±5 %", 100 * k / n, None, "%",
+                          f"a reading; {k} of {n} logged samples"))
     return q

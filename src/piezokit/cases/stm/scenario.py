@@ -266,6 +266,9 @@ METRICS = {
     "in_band": ("share of the scan with the tunneling current within ±5 % of its set-point",
                 "fraction (0–1)"),
     "max_dev_pct": ("largest deviation of the tunneling current from its set-point", "% of set-point"),
+    "max_dev_t_s": ("time of the largest deviation, from the start of the scan", "s"),
+    "samples": ("logged samples over the scan (every log_every plant steps)", ""),
+    "samples_outside_band": ("logged samples with the current outside ±5 % of its set-point", ""),
     "mean_i_nA": ("mean tunneling current over the scan", "nA"),
     "trajectory": ("scan trajectory", ""),
     "case": ("control case (I, II, III of the paper)", ""),
@@ -281,9 +284,14 @@ def scan_metrics(res, win, traj, mdl: StmModel) -> dict:
     ex = MT.mae(res["x_ref"][win], res["x"][win])
     ey = MT.mae(res["y_ref"][win], res["y"][win])
     i = res["i_t"][win]
+    dev = np.abs(i / mdl.i_p - 1)
+    k = int(np.argmax(dev))
+    t = res.time[win]
     return {"mae_x_nm": ex * 1e9, "mae_y_nm": ey * 1e9, "mae_x_pct": ex / rx * 100,
             "mae_y_pct": ey / ry * 100, "sd_z_pA": MT.sd(i) * 1e12,
-            "in_band": MT.in_band(i, mdl.i_p), "max_dev_pct": float(np.abs(i / mdl.i_p - 1).max() * 100),
+            "in_band": MT.in_band(i, mdl.i_p), "max_dev_pct": float(dev[k] * 100),
+            "max_dev_t_s": float(t[k] - t[0]), "samples": int(i.size),
+            "samples_outside_band": int(np.count_nonzero(np.abs(i - mdl.i_p) > MT.BAND * mdl.i_p)),
             "mean_i_nA": float(i.mean() * 1e9)}
 
 
