@@ -73,3 +73,20 @@ def test_engine_loses_the_delayed_loop_only_at_the_one_microsecond_step():
         out[dt] = S.simulate(s, duration=5e-3, delay=2e-6).metrics
     assert out[0.2e-6]["in_band"] == 1.0 and out[0.2e-6]["max_dev_pct"] < 2.0
     assert out[1e-6]["max_dev_pct"] > 20.0
+
+
+def test_discrete_synthesis_with_the_printed_weights_at_100_khz():
+    """The variant: the z problem sampled at 100 kHz with one sample of computation delay gives
+    a verified stable loop, but γ ≈ 4.8 (the printed weights ask for a 60 kHz crossover); the
+    deployed controller (K_d then the delay) closes the delay-free sampled plant to the same γ."""
+    from piezokit.design.discretize import discretize
+    from piezokit.design.verify import check_loop
+
+    pb = stm_siso_problem("z")
+    dd = SM.digital_design(pb, 100e3, 1)
+    assert dd.design.stable and dd.design.gamma > 2.0 and dd.controller.dt == pytest.approx(1e-5)
+    c = check_loop(discretize(pb.P, 100e3, "zoh"), dd.controller, 1, 1)
+    assert c.stable and c.gamma == pytest.approx(dd.design.gamma, rel=1e-6)
+    assert SM.digital_design(pb, 1e6, 1).design.gamma < 0.5 * dd.design.gamma
+    with pytest.raises(ParameterError, match="Pd"):
+        SM.delayed_controls(pb.P, 1, 1)

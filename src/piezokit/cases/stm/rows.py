@@ -69,6 +69,15 @@ def _sampling_rows(sm: dict) -> list[Quantity]:
         out.append(Quantity(f"continuous {name} loop: delay margin (one delay on every control)", tau * 1e6,
                             None, "µs", "bisection on Padé-delayed loops; the continuous controller keeps "
                             "a 1 µs DAC/electronics delay" if tau > 1e-6 else "bisection on Padé-delayed loops"))
+    for r in sm["digital"]:
+        where = (f"variant 'H∞ synthesized in discrete time at {r['sample_rate'] / 1e3:g} kHz, "
+                 f"{r['delay_steps']} sample of computation delay, printed weights', {r['design']}")
+        unstable_k = r["controller_radius"] > 1.0
+        note = ("a reading, not the paper's number; closed loop verified "
+                + ("stable" if r["stable"] else "UNSTABLE") + f", order {r['order']}"
+                + (f"; the controller itself is unstable (pole |z| = {r['controller_radius']:.3f})" if unstable_k else "")
+                + ("; γ > 1: the printed weights are not met at this rate" if r["gamma"] > 1 else ""))
+        out.append(Quantity(f"{where}: verified γ", r["gamma"], None, "", note))
     return out
 
 

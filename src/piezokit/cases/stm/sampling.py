@@ -33,6 +33,8 @@ from piezokit.design.discretize import discretize
 from piezokit.design.verify import LoopCheck, check_loop
 from piezokit.errors import ParameterError
 
+#: Rates of the discrete-time synthesis variant, Hz.
+DIGITAL_RATES = (25e3, 100e3, 1e6)
 #: Sample rates scanned, Hz.
 RATES = (25e3, 50e3, 100e3, 200e3, 300e3, 500e3, 700e3, 1e6, 1.5e6, 2e6, 3e6, 5e6, 7e6, 10e6,
          20e6, 50e6)
@@ -189,12 +191,16 @@ def delay_margin(G, K, *, tau_max: float = 20e-6, order: int = 10, rtol: float =
 def stm_sampling(ds, *, rates=RATES) -> dict:
     """The seed-000 figures of ``piezokit reproduce stm``: sampled-loop stability of the SISO x,
     SISO z and MIMO designs of ``ds`` (:class:`~piezokit.cases.stm.designs.StmDesigns`), Tustin
-    and ZOH, with 0 and 1 sample of computation delay, and the continuous delay margins.
+    and ZOH, with 0 and 1 sample of computation delay, the continuous delay margins, and the
+    discrete-time synthesis variant.
 
     Returns
     -------
     dict
-        ``sampled``: list of :class:`SampledStability`; ``delay_margin_s``: {design: s}.
+        ``sampled``: list of :class:`SampledStability`; ``delay_margin_s``: {design: s};
+        ``digital``: the SISO z and MIMO problems synthesized in discrete time at
+        :data:`DIGITAL_RATES` with one sample of computation delay (:func:`digital_design`):
+        verified γ, stability, order, largest controller pole modulus.
     """
     from piezokit.cases.stm.designs import loop_plant
     from piezokit.design.plants import stm_mimo_problem, stm_siso_problem
@@ -207,4 +213,70 @@ def stm_sampling(ds, *, rates=RATES) -> dict:
     plants = {"SISO x": probs["SISO x"][0].plant, "SISO z": probs["SISO z"][0].plant,
               "MIMO": loop_plant(ds.coupling, ds.frequency_unit)}
     margins = {name: delay_margin(plants[name], probs[name][1].K, tau_max=1e-3) for name in probs}
-    return {"sampled": sampled, "delay_margin_s": margins}
+    digital = []
+    for name in ("SISO z", "MIMO"):
+        for fs in DIGITAL_RATES:
+            dd = digital_design(probs[name][0], fs, 1)
+            kd = np.asarray(control.ss(dd.design.K).A, dtype=float)
+            digital.append({"design": name, "sample_rate": fs, "delay_steps": 1, "gamma": dd.design.gamma,
+                            "stable": bool(dd.design.stable), "order": dd.design.order,
+                            "controller_radius": float(np.max(np.abs(np.linalg.eigvals(kd)))) if kd.size else 0.0})
+    return {"sampled": sampled, "delay_margin_s": margins, "digital": digital}
+
+
+def delayed_controls(Pd, ncon: int, delay_steps: int) -> control.StateSpace:
+    """The discrete generalized plant ``Pd`` with ``delay_steps`` samples of delay on its last
+    ``ncon`` inputs (the controls): what a controller computed in one sample period sees."""
+    V.integer("delay_steps", delay_steps, minimum=0)
+    if not delay_steps:
+        return Pd
+    dt = _ss.timebase(Pd)
+    if not dt:
+        raise ParameterError("Pd: expected a discrete-time plant")
+    nw = Pd.ninputs - ncon
+    pre = control.append(_ss.make_ss(np.zeros((0, 0)), np.zeros((0, nw)), np.zeros((nw, 0)), np.eye(nw), dt),
+                         unit_delays(ncon, delay_steps, dt))
+    return control.series(pre, Pd)
+
+
+@dataclass(frozen=True)
+class DigitalDesign:
+    """An H∞ controller synthesized in discrete time at ``sample_rate`` with the paper's weights.
+
+    Attributes
+    ----------
+    design : HinfDesign
+        The synthesis on the ZOH-sampled generalized plant with the computation delay.
+    controller : control.StateSpace
+        What runs on the target: K_d followed by ``delay_steps`` samples of delay (discrete,
+        dt = 1/sample_rate), u = controller(e).
+    sample_rate : float
+        Hz.
+    delay_steps : int
+        Samples of computation delay designed for and implemented.
+    """
+
+    design: object
+    controller: control.StateSpace
+    sample_rate: float
+    delay_steps: int
+
+
+def digital_design(problem, sample_rate: float, delay_steps: int = 1) -> DigitalDesign:
+    """Synthesize ``problem`` (an :class:`~piezokit.design.plants.HinfProblem`, continuous) in
+    discrete time: its generalized plant with the printed weights sampled by ZOH at
+    ``sample_rate``, ``delay_steps`` samples of computation delay on the controls, then the
+    verified, regularized synthesis of :func:`piezokit.cases.stm.designs._synth` (one BLAS
+    thread). A variant of the paper's continuous design for a digital implementation; its γ
+    says how far the printed weights are from what that rate allows."""
+    from piezokit.cases.stm.designs import _synth
+    from piezokit.design.plants import HinfProblem
+
+    fs = V.positive("sample_rate", sample_rate)
+    pd = delayed_controls(discretize(problem.P, fs, "zoh"), problem.ncon, delay_steps)
+    d = _synth(HinfProblem(pd, problem.nmeas, problem.ncon, f"{problem.description} at {fs:g} Hz, "
+                           f"{delay_steps} sample(s) of delay", problem.weights))
+    k = control.ss(d.K)
+    if delay_steps:
+        k = control.series(k, unit_delays(problem.ncon, delay_steps, 1.0 / fs))
+    return DigitalDesign(d, k, fs, int(delay_steps))
