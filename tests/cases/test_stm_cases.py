@@ -106,3 +106,21 @@ def test_noise_level_of_the_scenarios_is_the_case_one_calibration():
         C.calibrate_noise(1e4, duration=0.02, lower=1e-7, upper=1e-6)
     with pytest.raises(ParameterError, match="trajectory"):
         C.case_one_sd(1e-6, trajectory="zigzag")
+
+
+def test_a_run_gives_the_same_current_with_one_and_two_blas_threads():
+    """Designs (pinned synthesis) and engine together: the logged current is bit-identical."""
+    from threadpoolctl import threadpool_limits
+
+    from piezokit.cases.stm.designs import designs
+
+    _, sc = scenarios.load("stm-raster-mimo")
+    out = []
+    try:
+        for n in (1, 2):
+            designs.cache_clear()
+            with threadpool_limits(limits=n):
+                out.append(S.simulate(sc, duration=0.02).result["i_t"].copy())
+    finally:
+        designs.cache_clear()
+    assert np.array_equal(out[0], out[1])
