@@ -62,7 +62,8 @@ def _sampling_rows(sm: dict) -> list[Quantity]:
         note = (f"scanned {s.rates[0] / 1e3:g} kHz – {top / 1e6:g} MHz; stable at every scanned rate from "
                 "this one up" if s.lowest_stable_rate < float("inf") else
                 f"unstable at {top / 1e6:g} MHz (spectral radius {s.radius[-1]:.4f})")
-        out.append(Quantity(f"digital {s.design} loop, K by {s.method}, {s.delay_steps} sample of computation "
+        delay = f"{s.delay_steps} sample{'' if s.delay_steps == 1 else 's'}"
+        out.append(Quantity(f"digital {s.design} loop, K by {s.method}, {delay} of computation "
                             "delay: lowest stable sample rate", s.lowest_stable_rate / 1e3, None, "kHz",
                             note + "; the paper prints no sample rate"))
     for name, tau in sm["delay_margin_s"].items():
