@@ -140,6 +140,8 @@ READINGS = (
      "20 ms of settling at the start point before each scan, excluded from the metrics"),
     ("Surface", "z_S = 0.5 Å sin(1000 t), temporal as in §V"),
     ("MAE", "reference minus the actual tip position z_ap + z_ab (eq 27), over the scan"),
+    ("±5 % band (§IV-A)", "the true current of every logged sample of the scan (one per 10 µs, the 20 ms of "
+     "settling excluded), counted exactly: time outside the band and the largest deviation"),
 )
 
 
