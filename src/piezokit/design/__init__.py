@@ -11,6 +11,9 @@ from piezokit.design.discretize import check_discrete_loop, discretize, discreti
 from piezokit.design.hinf import (BisectionStep, HinfDesign, Regularization, RegularizationWarning,
                                   TimeLimitWarning, check_assumptions, hinf_synthesis)
 from piezokit.design.hinf_lmi import LmiOptions, LmiReport
+from piezokit.design.mu import (BlockStructure, DKResult, MuAnalysis, RobustPerformanceMargin,
+                               RobustStabilityMargin, UncertainProblem, UncertaintyBlock, dk_iteration,
+                               mu_analysis, robust_performance_margin, robust_stability_margin)
 from piezokit.design.pid import PID, LoopResult, simulate_loop
 from piezokit.design.plants import (HinfProblem, cantilever_problem, interconnect_plant,
                                     mixed_sensitivity, stick_slip_problem, stm_mimo_problem,
@@ -24,6 +27,9 @@ from piezokit.design.shaping import (Shaper, binomial_shaper, residual_vibration
 from piezokit.design.weights import error_weight, makeweight, output_weight
 
 __all__ = [
+    "BlockStructure", "DKResult", "MuAnalysis", "RobustPerformanceMargin", "RobustStabilityMargin",
+    "UncertainProblem", "UncertaintyBlock", "dk_iteration", "mu_analysis", "robust_performance_margin",
+    "robust_stability_margin",
     "BisectionStep", "HinfDesign", "HinfProblem", "LmiOptions", "LmiReport", "LoopResult", "Margins", "PID", "ReducedDesign",
     "ReductionResult", "Regularization", "RegularizationWarning", "RobustStability", "Shaper",
     "StepMetrics", "TimeLimitWarning", "balanced_reduction", "binomial_shaper", "cantilever_problem",
