@@ -148,7 +148,7 @@ def mu_analysis(N, structure: BlockStructure, *, omega: np.ndarray | None = None
         up[i], d = upper_bound(h[i], structure, logd0=logd)
         logd = np.log(d)
         sc[i] = d
-        lo[i] = lower_bound(h[i], structure, iters=25, starts=1)[0]
+        lo[i] = lower_bound(h[i], structure, iters=12, starts=1)[0]
     w_pk = _refine_peak(lambda x: upper_bound(fr(x)[0], structure)[0], w, up, peak_refine)
     m_pk = fr(w_pk)[0]
     u_pk, d_pk = upper_bound(m_pk, structure, method=method)

@@ -316,7 +316,8 @@ def lower_bound(m, structure: BlockStructure, *, iters: int = 60, starts: int = 
     Returns
     -------
     (float, np.ndarray)
-        ρ(MΔ) and Δ (n_in × n_out, every block of norm 1).
+        ρ(MΔ) and Δ (n_in × n_out, every block of norm 1), rotated so that ρ is an
+        eigenvalue of MΔ: det(I − MΔ/ρ) = 0.
     """
     m = _check(m, structure)
     rng = np.random.default_rng(seed)
@@ -326,6 +327,14 @@ def lower_bound(m, structure: BlockStructure, *, iters: int = 60, starts: int = 
                  for b in structure.blocks]
         return 0.0, structure.assemble(parts)
     u, s, vh = np.linalg.svd(m)
+    if len(structure.blocks) == 1:      # exact: σ̄(M) (full) or ρ(M) (repeated scalar)
+        b = structure.blocks[0]
+        if b.kind == "full":
+            return float(s[0]), np.outer(vh[0].conj(), u[:, 0].conj())
+        lam = np.linalg.eigvals(m)
+        lam = lam[int(np.argmax(np.abs(lam)))]
+        ph = np.conj(lam) / abs(lam) if abs(lam) > 0 else 1.0
+        return float(abs(lam)), ph * np.eye(b.rows, dtype=complex)
     for k in range(max(1, starts)):
         if k == 0:
             g, z = vh[0].conj(), u[:, 0]
@@ -333,17 +342,21 @@ def lower_bound(m, structure: BlockStructure, *, iters: int = 60, starts: int = 
             g = rng.standard_normal(structure.n_in) + 1j * rng.standard_normal(structure.n_in)
             z = rng.standard_normal(structure.n_out) + 1j * rng.standard_normal(structure.n_out)
         delta = _align(structure, g, z, 1.0)
+        stall = 0
         for _ in range(iters):
             r, eta, zr, lam = _rho(m @ delta)
-            if r > best:
-                best, best_delta = r, delta
-            if r == 0:
+            if r > best * (1 + 1e-10):   # rotate Δ so that the eigenvalue is +ρ: det(I − MΔ/ρ) = 0
+                best, best_delta = r, delta * (np.conj(lam) / abs(lam) if abs(lam) > 0 else 1.0)
+                stall = 0
+            else:
+                stall += 1
+            if r == 0 or stall >= 4:     # converged, or cycling without improvement
                 break
             # first-order ascent of |λ|: dλ = η^H M dΔ z / (η^H z)
             den = np.vdot(eta, zr)
             ph = np.conj(lam / abs(lam)) * (den / abs(den)) if abs(den) > 0 else 1.0
             new = _align(structure, m.conj().T @ eta, zr, np.conj(ph))
-            if np.allclose(new, delta, atol=1e-12):
+            if np.max(np.abs(new - delta)) < 1e-12:
                 break
             delta = new
     return float(best), best_delta

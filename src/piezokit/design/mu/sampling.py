@@ -82,16 +82,30 @@ def pade_cascade(theta: float, sections: int = 10) -> control.StateSpace:
     return _ss.make_ss(*_ss.abcd(out))
 
 
-def _unity_feedback_abscissa(g, k) -> float:
-    """max Re λ of the loop u = −K y, y = G u (both as (A, B, C, D))."""
+def _loop_abscissa(g, k, sign: float) -> float:
+    """max Re λ of the loop u = sign · K y, y = G u (both as (A, B, C, D)); inf if ill-posed.
+
+    With E = I − sign D_K D_G: u = sign E^{-1} (C_K ξ + D_K C_G x). The well-posedness test is
+    relative to the size of the feedthrough (σ_min(E) ≤ 1e-12 (1 + ‖D_K‖ ‖D_G‖)), so a
+    controller with a large D (10⁸ is seen on seed 001 z) is not mistaken for an ill-posed loop.
+    """
+    ag, bg, cg, dg = g
     ak, bk, ck, dk = k
-    acl, *_ = _ss.lft_lower(g, (ak, bk, -ck, -dk), g[2].shape[0], g[1].shape[1])
+    e = np.eye(dk.shape[0]) - sign * dk @ dg
+    if np.linalg.svd(e, compute_uv=False).min() <= 1e-12 * (1.0 + np.linalg.norm(dk, 2) * np.linalg.norm(dg, 2)):
+        return math.inf
+    ux = sign * np.linalg.solve(e, dk @ cg)
+    uk = sign * np.linalg.solve(e, ck)
+    acl = np.block([[ag + bg @ ux, bg @ uk], [bk @ (cg + dg @ ux), ak + bk @ dg @ uk]])
     return _ss.spectral_abscissa(acl)
+
+
+def _unity_feedback_abscissa(g, k) -> float:
+    return _loop_abscissa(g, k, -1.0)
 
 
 def _positive_feedback_abscissa(n11, delta) -> float:
-    acl, *_ = _ss.lft_lower(n11, delta, n11[2].shape[0], n11[1].shape[1])
-    return _ss.spectral_abscissa(acl)
+    return _loop_abscissa(n11, delta, 1.0)
 
 
 def gain_delay_plants(G, gain_min: float, gain_max: float, delay_max: float = 0.0, *, n: int = 1000,
