@@ -51,8 +51,13 @@ def _mc_rows(label, prob, K, G, a_m, a_M, t_r, kbar, seed):
     print(f"| worst-case direction × 1.02/μ_lower | 1 | {int(st[1] >= 0)} |")
     # the physical set scaled about k̄ by s (spread and delay): smallest s with an unstable sample
     rows = []
-    for s in sorted({1.0, 0.5 / rs.peak_mu, 0.9 / rs.peak_mu, 1 / rs.peak_mu, 1.1 / rs.peak_mu, 2 / rs.peak_mu,
-                     4 / rs.peak_mu}):
+    import control
+
+    from piezokit.design.robust import loop_margins
+    gm = loop_margins(control.ss(G) * K).gain_margin
+    s_gm = (gm - 1.0) * kbar / (a_M - kbar)   # scale at which the largest gain reaches GM·k̄
+    print(f"\nnominal loop gain margin {gm:.4g} (upper gain reaches it at scale s = {s_gm:.4g})")
+    for s in sorted({1.0, 0.5 / rs.peak_mu, 1 / rs.peak_mu, 2 / rs.peak_mu, 0.9 * s_gm, 1.1 * s_gm}):
         lo = max(kbar - s * (kbar - a_m), 1e-9 * kbar)
         hi = kbar + s * (a_M - kbar)
         pl, _, _ = gain_delay_plants(G, lo, hi, s * t_r, n=200, seed=seed + 2, nominal_gain=kbar)
@@ -95,7 +100,13 @@ def seed002():
     return rs, d
 
 
-def dk(label, prob, initial=None):
+def dk(label, prob, initial=None, case_K=None):
+    from piezokit.design.mu import robust_performance_margin
+
+    if case_K is not None:
+        rp = robust_performance_margin(prob.closed_loop(case_K), prob.structure)
+        print(f"\ncase controller on this RP problem: RP μ {rp.peak_mu:.4f} at {rp.worst_frequency:.4g} rad/s, "
+              f"RS μ {rp.stability.peak_mu:.4f}, nominal performance {rp.nominal_performance:.4f}")
     t0 = time.process_time()
     r = dk_iteration(prob, max_iter=4, initial=initial)
     print(f"\n## D-K iteration: {label} ({time.process_time() - t0:.1f} s CPU, stop: {r.stop_reason})\n")
@@ -115,11 +126,15 @@ def main(argv):
     which = argv or ["001", "002"]
     if "001" in which:
         seed001()
-        dk("seed 001 axis y (RP: [δ_R, b] → W1 e)", cantilever_uncertain_problem("y"))
+        from piezokit.cases.cantilever import synthesis as SY
+        from piezokit.design.plants import cantilever_plant
+        dk("seed 001 axis y (RP: [δ_R, b] → W1 e)", cantilever_uncertain_problem("y"),
+           case_K=SY.full_order_design(cantilever_plant("y"), 0.2, "y").K)
     if "002" in which:
         _, d = seed002()
         w1, w2, wd, _ = d["weights"]
-        dk("seed 002 (RP: [x_r, d] → [W1 ε, W2 v])", stick_slip_uncertain_problem(d["g_n"], d["w_i"], w1, w2, wd))
+        dk("seed 002 (RP: [x_r, d] → [W1 ε, W2 v])", stick_slip_uncertain_problem(d["g_n"], d["w_i"], w1, w2, wd),
+           case_K=d["design"].K)
 
 
 if __name__ == "__main__":

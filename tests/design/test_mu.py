@@ -270,3 +270,69 @@ def test_dk_refuses_an_unstable_start():
     prob = cantilever_uncertain_problem("y")
     with pytest.raises(SynthesisError, match="unstable"):
         dk_iteration(prob, initial=control.ss([], [], [], [[-5.0]]))
+
+
+# ---------------------------------------------------------------- seed 002 (bench identification, ≈ 25 s)
+
+
+@pytest.fixture(scope="module")
+def stick_slip_design():
+    from piezokit.cases.stick_slip import procedure as P
+    from piezokit.cases.stick_slip.plant import make_bench
+
+    b = make_bench()
+    ident = P.identify_presliding(b)
+    hyst = P.identify_hysteresis(b)
+    des = P.design_scanning(b, ident, hyst)
+    return des.data, hyst.data
+
+
+@pytest.mark.slow
+def test_seed002_mu_agrees_with_monte_carlo(stick_slip_design):
+    from piezokit.design.mu import stick_slip_uncertain_problem
+
+    d, h = stick_slip_design
+    prob = stick_slip_uncertain_problem(d["g_n"], d["w_i"])
+    K = d["design"].K
+    N = prob.closed_loop(K)
+    rs = robust_stability_margin(N, prob.structure)
+    assert rs.nominal_stable and rs.robust
+    # one scalar block: μ is the small-gain value ‖W_I T‖∞ of the case's own check
+    assert rs.peak_mu == pytest.approx(d["rs"].peak, rel=0.01)
+    plants, ks, ths = gain_delay_plants(d["g_n"], h["a_m"], h["a_M"], d["t_r"], n=1000, seed=31,
+                                        nominal_gain=d["kbar"])
+    assert ths.max() <= d["t_r"] and ths.max() > 0.9 * d["t_r"]
+    assert plant_samples_stability(plants, K).n_unstable == 0
+    assert perturbation_stability(N, ball_perturbations(1000, seed=32)).n_unstable == 0
+    an = rs.analysis
+    past = worst_case_perturbation(an.worst_delta, an.peak_frequency, prob.structure, 1.02 / rs.peak_mu_lower)
+    assert perturbation_stability(N, [past]).n_unstable == 1
+
+
+@pytest.mark.slow
+def test_seed002_dk_iteration_lowers_robust_performance_mu(stick_slip_design):
+    from piezokit.design.mu import stick_slip_uncertain_problem
+
+    d, _ = stick_slip_design
+    w1, w2, wd, _ = d["weights"]
+    prob = stick_slip_uncertain_problem(d["g_n"], d["w_i"], w1, w2, wd)
+    r = dk_iteration(prob, max_iter=3)
+    assert r.final.peak_mu < 0.95 * r.initial.peak_mu
+    assert r.final.stability.nominal_stable
+    assert r.steps[r.best].peak_mu == pytest.approx(r.final.peak_mu, rel=0.01)
+
+
+def test_discrete_loop_and_lmi_peak():
+    """A sampled loop: grid up to Nyquist, μ = ‖N_11‖∞ of the discrete system; LMI at the peak agrees."""
+    s = control.tf("s")
+    G = 50.0 / ((s + 1) * (s / 40 + 1))
+    K = control.tf([0.4, 2.0], [1.0, 0.0])
+    w_i, _ = multiplicative_uncertainty_weight(0.6, 1.4, 0.01)
+    prob = input_multiplicative_problem(G, w_i)
+    N = control.c2d(control.ss(prob.closed_loop(control.ss(K))), 1e-3, "zoh")
+    an = mu_analysis(N, prob.structure)
+    assert an.omega.max() <= math.pi / 1e-3 * (1 + 1e-12)
+    assert an.peak == pytest.approx(hinf_norm(N), rel=0.01)
+    lmi = mu_analysis(N, prob.structure, method="lmi")
+    assert lmi.peak == pytest.approx(an.peak, rel=2e-3)
+    assert lmi.peak_lower <= lmi.peak * (1 + 1e-6)
