@@ -19,7 +19,6 @@ from __future__ import annotations
 import sys
 import time
 
-import numpy as np
 
 from piezokit.design.mu import (ball_perturbations, cantilever_uncertain_problem, dk_iteration,
                                 gain_delay_plants, perturbation_stability, plant_samples_stability,

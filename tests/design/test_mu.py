@@ -152,6 +152,13 @@ def test_mimo_independent_blocks_against_full_block():
     assert r_ind.peak_mu <= r_full.peak_mu * (1 + 1e-6)
     assert r_ind.peak_mu_lower <= r_ind.peak_mu * (1 + 1e-6)
     assert r_full.peak_mu == pytest.approx(hinf_norm(control.ss(full.closed_loop(K))), rel=0.01)
+    # worst-case directions realized as real-rational Δ(s): stable before 1/μ, unstable past 1/μ_lower
+    for prob, r in ((full, r_full), (indep, r_ind)):
+        N, an = prob.closed_loop(K), r.analysis
+        wc = [worst_case_perturbation(an.worst_delta, an.peak_frequency, prob.structure, f)
+              for f in (0.98 / r.peak_mu, 1.02 / r.peak_mu_lower)]
+        assert np.allclose(control.evalfr(wc[1], 1j * an.peak_frequency), an.worst_delta * 1.02 / r.peak_mu_lower)
+        assert list(perturbation_stability(N, wc).abscissa >= 0) == [False, True]
 
 
 # ---------------------------------------------------------------- seed 001

@@ -20,6 +20,7 @@ destabilized (for complex Δ; for real parametric uncertainty it is a guaranteed
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -251,7 +252,7 @@ def robust_stability_margin(N, structure: BlockStructure, **kw) -> RobustStabili
     an = mu_analysis(_sub(N, structure.n_out, structure.n_in), structure, **kw)
     full_stable = _ss.is_stable(_ss.abcd(N)[0], _ss.timebase(N))
     if not full_stable:
-        an = MuAnalysis(**{**an.__dict__, "nominal_stable": False})
+        an = dataclasses.replace(an, nominal_stable=False)
     return _rs(an)
 
 
@@ -316,7 +317,7 @@ def robust_performance_margin(N, structure: BlockStructure, **kw) -> RobustPerfo
     an = mu_analysis(N, rp_struct, **kw)
     stable = rs.nominal_stable
     if not stable:
-        an = MuAnalysis(**{**an.__dict__, "nominal_stable": False})
+        an = dataclasses.replace(an, nominal_stable=False)
     return RobustPerformanceMargin(rs, float(npf), an, an.peak, an.peak_lower, an.margin,
                                    an.peak_frequency, bool(stable and an.peak < 1.0))
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from piezokit import _validate as V
 from piezokit.design.hinf import RegularizationWarning, hinf_synthesis
-from piezokit.design.mu.analysis import MuAnalysis, RobustPerformanceMargin, mu_analysis, robust_performance_margin
+from piezokit.design.mu.analysis import RobustPerformanceMargin, mu_analysis, robust_performance_margin
 from piezokit.design.mu.problems import UncertainProblem, scaled_plant
 from piezokit.errors import ParameterError, SynthesisError
 
