@@ -138,6 +138,14 @@ def test_unstable_nominal_loop_is_never_robust():
     assert not rs.nominal_stable and not rs.robust
 
 
+def test_pole_at_the_origin_is_not_evaluated_and_not_robust():
+    N = control.ss(control.tf([1.0], [1.0, 0.0]))
+    an = mu_analysis(N, BlockStructure.of(("scalar", 1, 1)))
+    assert an.omega.min() > 0 and not an.nominal_stable
+    with pytest.raises(ParameterError, match="omega"):
+        mu_analysis(N, BlockStructure.of(("scalar", 1, 1)), omega=np.array([-1.0, 1.0]))
+
+
 def test_mimo_independent_blocks_against_full_block():
     """Two independent input uncertainties give μ ≤ the full 2x2 block's σ̄ (a subset of Δ)."""
     s = control.tf("s")
@@ -343,3 +351,17 @@ def test_discrete_loop_and_lmi_peak():
     lmi = mu_analysis(N, prob.structure, method="lmi")
     assert lmi.peak == pytest.approx(an.peak, rel=2e-3)
     assert lmi.peak_lower <= lmi.peak * (1 + 1e-6)
+
+
+def test_cantilever_uncertainty_channel_is_the_plant_reading_of_eq20():
+    """N_11 = −W_e T: the δ_R → o2 entry of cantilever_problem(uncertainty_output="plant") with a sign."""
+    from piezokit.design.mu.analysis import closed_loop
+    from piezokit.design.plants import cantilever_problem
+
+    K, _ = _cantilever_K("z")
+    unc = cantilever_uncertain_problem("z", performance=False)
+    n11 = unc.closed_loop(K)
+    ref = cantilever_problem("z", uncertainty_output="plant")
+    cl = closed_loop(ref.P, K, 1, 1)
+    for w0 in (0.1, 100.0, 2670.0, 1e5):
+        assert complex(control.evalfr(n11, 1j * w0)) == pytest.approx(-control.evalfr(cl, 1j * w0)[1, 0], rel=1e-6)

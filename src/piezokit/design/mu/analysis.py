@@ -93,9 +93,10 @@ def _response(sys, name):
     return a, dt, fr
 
 
-def _grid(sys, dt, n):
+def _grid(sys, a, dt, n):
     w = refined_grid(sys, n=n)
-    if not dt:
+    # ω = 0 (continuous time) unless N has a pole there (N(0) is then not defined)
+    if not dt and (a.shape[0] == 0 or np.min(np.abs(np.linalg.eigvals(a))) > 1e-12 * max(1.0, np.abs(a).max())):
         w = np.concatenate([[0.0], w])
     return w
 
@@ -134,11 +135,14 @@ def mu_analysis(N, structure: BlockStructure, *, omega: np.ndarray | None = None
     if shp != (structure.n_out, structure.n_in):
         raise ParameterError(f"N: expected {structure.n_out} outputs x {structure.n_in} inputs for the block "
                              f"structure, got {shp[0]}x{shp[1]}")
-    w = _grid(N, dt, n) if omega is None else np.asarray(omega, dtype=float)
+    w = _grid(N, a, dt, n) if omega is None else np.asarray(omega, dtype=float)
     if w.ndim != 1 or w.size < 1 or np.any(~np.isfinite(w)) or np.any(w < 0):
         raise ParameterError("omega: expected a 1-D array of frequencies >= 0 (rad/s)")
-    h = fr(w)
-    keep = np.all(np.isfinite(h.reshape(w.size, -1)), axis=1)   # e.g. an integrator at ω = 0
+    try:
+        h = fr(w)
+    except np.linalg.LinAlgError:
+        raise ParameterError("omega: N has a pole on the imaginary axis at a grid frequency") from None
+    keep = np.all(np.isfinite(h.reshape(w.size, -1)), axis=1)
     w, h = w[keep], h[keep]
     k = len(structure.blocks)
     up = np.empty(w.size)
