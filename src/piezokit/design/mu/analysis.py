@@ -2,8 +2,8 @@
 
 For a stable closed loop N (python-control system, inputs ``[w_Δ…, w_perf…]``, outputs
 ``[z_Δ…, z_perf…]``) and complex uncertainty Δ of a :class:`BlockStructure` with
-‖Δ‖∞ ≤ 1, the structured small-gain theorem (Packard & Doyle 1993, Thm 9.1; Skogestad &
-Postlethwaite, *Multivariable Feedback Control*, 2nd ed., §8.8–8.10) gives
+‖Δ‖∞ ≤ 1, the structured small-gain theorem (Packard & Doyle 1993; Skogestad &
+Postlethwaite, *Multivariable Feedback Control*, 2nd ed., ch. 8) gives
 
 * **robust stability** (RS) ⟺ sup_ω μ_Δ(N_11(jω)) < 1;
 * **robust performance** (RP, ‖F_u(N, Δ)‖∞ < 1 for all Δ) ⟺

@@ -7,7 +7,7 @@ M ∈ C^{n_out × n_in},
           \\det(I - M\\Delta) = 0\\}\\right)^{-1}
 
 (0 when no structured Δ makes I − MΔ singular). It is bracketed (Doyle 1982; Packard & Doyle,
-"The complex structured singular value", Automatica 29, 1993, §6–§9) by
+"The complex structured singular value", Automatica 29, 1993) by
 
 .. math:: \\max_{\\Delta} \\rho(M\\Delta) \\;\\le\\; \\mu_\\Delta(M) \\;\\le\\;
           \\inf_{D} \\bar\\sigma(D_L M D_R^{-1}),
@@ -58,7 +58,7 @@ class MuPoint:
         ρ(M Δ) of :attr:`delta` (≤ μ).
     scaling : np.ndarray
         d_i > 0 per block (normalized so the last block has d = 1); for the LMI route with a
-        repeated scalar block, the square root of the trace-normalized X_i's mean eigenvalue
+        repeated scalar block, the square root of the mean eigenvalue of its Hermitian X_i
         (reporting only; the bound uses the full X_i).
     delta : np.ndarray
         Structured Δ (n_in × n_out), σ̄(Δ) = 1, with ρ(MΔ) = ``lower``.

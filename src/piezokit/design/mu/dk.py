@@ -1,8 +1,8 @@
 """D-K iteration: μ synthesis by alternating D-scaling fits and H∞ syntheses.
 
 For an :class:`~piezokit.design.mu.problems.UncertainProblem` with robust-performance
-structure diag(Δ, Δ_P) (Doyle 1985; Skogestad & Postlethwaite 2005, §8.12; Zhou, Doyle &
-Glover, *Robust and Optimal Control*, 1996, §11.4):
+structure diag(Δ, Δ_P) (Doyle 1985; Skogestad & Postlethwaite 2005, ch. 8; Zhou, Doyle &
+Glover, *Robust and Optimal Control*, 1996):
 
 1. **K step** — :func:`~piezokit.design.hinf.hinf_synthesis` on D P D^{-1} (D = I at the start),
    its verified γ_k = ‖D F_l(P, K_k) D^{-1}‖∞ ≥ sup_ω μ;

@@ -4,7 +4,7 @@
 G_p = G (I + W_I Δ) under u = K e, e = r − y (the convention of every piezokit case), with
 optional performance weights. The seed models:
 
-* seed 001 (Rakotondrabe et al. 2011, §IV-C, eq 10–13 and Fig. 19): the quadrilateral
+* seed 001 (Rakotondrabe et al. 2011, §IV, Fig. 19; models eq 10 and 13): the quadrilateral
   approximation gives G_p = α (1 + Δ W_e) D(s), Δ ∈ [−1, 1] real, W_e static
   (0.2 on y, 0.002 on z as printed; :func:`cantilever_uncertain_problem`). Treated here as a
   complex disc |Δ| ≤ 1, which contains the real interval (μ is then sufficient, not exact, for
