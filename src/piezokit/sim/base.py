@@ -104,6 +104,41 @@ class Block(ABC):
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r})"
 
+    def with_parameters(self, value) -> "Block":
+        """A block like this one (same name, ports and unit) with the parameters ``value``.
+
+        What :meth:`piezokit.sim.compile.CompiledDiagram.with_parameters` calls for each
+        override; the compiled diagram then re-packs the new block exactly as a build would.
+        This default accepts a block of the same class and name; kinds whose constructor takes
+        one parameter object also accept that object (an :class:`LTI` a python-control system,
+        a :class:`BoucWen` its ``BoucWenParams``, a :class:`Delay` its time, ...).
+
+        Parameters
+        ----------
+        value : Block
+            A block of the same class and name.
+
+        Returns
+        -------
+        Block
+
+        Raises
+        ------
+        ParameterError
+            ``value`` is not a block of this class and name.
+        """
+        return self._same_block(value, f"a {type(self).__name__} block")
+
+    def _same_block(self, value, expected: str) -> "Block":
+        """``value`` if it is a block of this class and name, else a one-line ParameterError
+        saying that ``expected`` was expected."""
+        if type(value) is not type(self):
+            raise ParameterError(f"{self.name}: expected {expected}, got {type(value).__name__}")
+        if value.name != self.name:
+            raise ParameterError(f"{self.name}: the new block is named {value.name!r}; give it the "
+                                 f"name of the block it replaces")
+        return value
+
 
 class LinearBlock(Block):
     """A block that is linear: merged with its linear neighbours at build time."""

@@ -84,6 +84,19 @@ def _toposort(units: list[Unit], producer: dict) -> list[int]:
     return order
 
 
+def _linked_ip(u: Unit, producer: dict, sig_of: dict, out_off) -> np.ndarray:
+    """The unit's ip with the first-order-hold inputs of a linear group linked to the sources
+    they read ahead from (the producer unit and the element in its output slice)."""
+    ipu = u.packed.ip
+    if u.packed.kind == kinds.LTI and len(ipu) > 3 and ipu[3] > 0:
+        ipu = ipu.copy()
+        for e in range(int(ipu[3])):
+            key = u.inputs[int(ipu[4 + 4 * e])]
+            ipu[6 + 4 * e] = producer[key]
+            ipu[7 + 4 * e] = sig_of[key] - out_off[producer[key]]
+    return ipu
+
+
 @dataclass(frozen=True)
 class CompiledDiagram:
     """A built diagram, packed for the compiled kernel.
@@ -118,6 +131,9 @@ class CompiledDiagram:
     probe_idx: np.ndarray
     sources: tuple = field(default=())        # (unit index, SourceBlock) per source
     continuous: dict = field(default_factory=dict)
+    #: What :meth:`with_parameters` re-packs from (:class:`piezokit.sim.reparam.Recipe`; set by
+    #: :meth:`Diagram.build <piezokit.sim.diagram.Diagram.build>`).
+    recipe: object = field(default=None, repr=False, compare=False)
 
     @classmethod
     def from_units(cls, dt: float, units: list[Unit], probes) -> "CompiledDiagram":
@@ -148,14 +164,7 @@ class CompiledDiagram:
             kinds.check_code(pk.kind, u.name)
             owner_x[u.name] = nx
             shared = owner_x[u.state_of] if u.state_of is not None else nx
-            ipu = pk.ip
-            if pk.kind == kinds.LTI and len(ipu) > 3 and ipu[3] > 0:
-                # first-order-hold inputs read ahead from a source: where its samples are
-                ipu = ipu.copy()
-                for e in range(int(ipu[3])):
-                    key = u.inputs[int(ipu[4 + 4 * e])]
-                    ipu[6 + 4 * e] = producer[key]
-                    ipu[7 + 4 * e] = sig_of[key] - out_off[producer[key]]
+            ipu = _linked_ip(u, producer, sig_of, out_off)
             fp_off.append(nf); ip_off.append(ni); x_off.append(shared); x_len.append(len(pk.x0))
             fps.append(pk.fp); ips.append(ipu); xs.append(pk.x0)
             nf += len(pk.fp); ni += len(ipu); nx += len(pk.x0)
@@ -188,6 +197,43 @@ class CompiledDiagram:
             sources=tuple((i, u.block) for i, u in enumerate(units) if u.packed.kind == kinds.SOURCE),
             continuous={u.name: u.continuous for u in units if u.continuous is not None},
         )
+
+    def with_parameters(self, overrides) -> "CompiledDiagram":
+        """A copy with new parameters for the named blocks, without rebuilding the diagram.
+
+        Only the named blocks are re-packed, by the code path of :meth:`Diagram.build
+        <piezokit.sim.diagram.Diagram.build>`: a merged linear group that holds a changed
+        block is merged and discretized again (the same matrices, the same exponential),
+        every other unit keeps its arrays. The schedule, the signal and state offsets and the
+        sources stay; ``self`` is unchanged. So ``build(diagram with the new blocks)`` and
+        ``build(diagram).with_parameters(...)`` simulate bit for bit alike
+        (``tests/sim/test_with_parameters.py``), at a fraction of the cost (``bench/sweep.py``).
+
+        Parameters
+        ----------
+        overrides : mapping of str to object
+            Block name -> new value: what the block's
+            :meth:`~piezokit.sim.base.Block.with_parameters` accepts — for an ``LTI`` a
+            python-control system with the same inputs, outputs and number of states; for a
+            ``Gain`` a scalar or matrix; ``BoucWen`` a ``BoucWenParams``; ``Delay`` a time
+            within its ``max_time``; ``WhiteNoise`` an ASD; ``Hysteresis`` a model whose memory
+            keeps its size; any block a block of the same class and name.
+
+        Returns
+        -------
+        CompiledDiagram
+
+        Raises
+        ------
+        ParameterError
+            An unknown block name (the message lists the blocks), a value of another kind, a
+            value that changes a port width, a number of states, a sample period, a direct
+            feedthrough or the state layout (e.g. a longer delay than the buffer holds), or
+            parameters that pack to NaN or inf.
+        """
+        from piezokit.sim.reparam import with_parameters
+
+        return with_parameters(self, overrides)
 
     @property
     def n_states(self) -> int:

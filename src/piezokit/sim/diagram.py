@@ -17,6 +17,7 @@ outputs it depends on, and returns a :class:`~piezokit.sim.compile.CompiledDiagr
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,9 +158,16 @@ class Diagram:
                 groups.setdefault(find(b.name), []).append(b)
             else:
                 units.append(_single_unit(b, self.dt, self._wires))
+        spans = {}
         for members in groups.values():
+            start = len(units)
             units.extend(_merge_linear(members, self._wires, needed, self.dt, held))
-        return CompiledDiagram.from_units(self.dt, units, probes)
+            spans[members[0].name] = (tuple(b.name for b in members), start, len(units))
+        from piezokit.sim.reparam import Recipe
+
+        recipe = Recipe(dt=self.dt, blocks=dict(self._blocks), wires=dict(self._wires), needed=frozenset(needed),
+                        held=frozenset(held), units=tuple(units), spans=spans)
+        return dataclasses.replace(CompiledDiagram.from_units(self.dt, units, probes), recipe=recipe)
 
 
 def _held_outputs(blocks, wires, merged, find) -> set[str]:

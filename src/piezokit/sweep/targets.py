@@ -3,9 +3,12 @@
 A sample is the case's base target with dotted-path overrides (:func:`override`), checked by
 the dataclasses' own validation. A case adapter gives the base target of a scenario, the
 metrics it can report, and runs a target (metrics only, or a full run folder for the worst
-sample). The per-sample diagram is built by the case's own builder
-(:func:`piezokit.cases.stm.model.build_diagram`): the engine compiles one numba kernel for
-all diagrams, so a new diagram per sample costs its Python-level build only, no compilation.
+sample). Nothing is compiled per sample: the engine runs one numba kernel for all diagrams,
+and each worker process builds the STM diagram (the case's own
+:func:`piezokit.cases.stm.model.build_diagram`) once per structure — scenario, variant, loop
+delay, controllers — and hands every sample its true plant through
+:meth:`CompiledDiagram.with_parameters <piezokit.sim.compile.CompiledDiagram.with_parameters>`
+(:class:`StmDiagrams`), which gives the rows a rebuild would, bit for bit.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -173,10 +178,150 @@ class StmTarget:
         V.nonnegative("delay", self.delay)
 
 
+def stm_plant_blocks(m) -> dict:
+    """The blocks of :func:`~piezokit.cases.stm.model.build_diagram` that read the true
+    plant's Table 1, with their values for the plant ``m`` (overrides for
+    :meth:`~piezokit.sim.compile.CompiledDiagram.with_parameters`).
+
+    The controller side (reference scalings, feedforward) reads the nominal model, and the
+    gap, noise, hysteresis and compensator settings are scenario readings: those stay in the
+    diagram built once (:class:`StmDiagrams` keys on the scenario). ``tests/sweep/
+    test_targets.py`` perturbs every Table 1 field and checks that a diagram re-parameterized
+    with these blocks runs exactly as one built for the perturbed plant, so a Table 1 reading
+    added to ``build_diagram`` without being listed here fails there.
+
+    Parameters
+    ----------
+    m : piezokit.cases.stm.model.StmModel
+        The true plant.
+
+    Returns
+    -------
+    dict
+        Block name -> python-control system or block.
+    """
+    from piezokit import dynamics as dyn
+    from piezokit import sim
+
+    amp, piezo, sensor = m.amplifier(), m.xy_piezo(), m.position_sensor()
+    out = {"amp_x": amp, "amp_y": amp, "amp_z": amp, "piezo_x": piezo, "piezo_y": piezo,
+           "piezo_z": m.z_piezo(), "sensor_x": sensor, "sensor_y": sensor,
+           "current_sensor": m.current_sensor(),
+           "tunneling": sim.Tunneling(m.i0, m.k, "tunneling", d_max=m.d_max)}
+    if m.reference_filter == "sensor":
+        out["v_zr_filter"] = dyn.first_order_lag(1.0, m.w(m.table1.current_bw))
+    cc = m.cross_coupling()
+    if cc is not None:
+        out.update(Cxy=cc, Czx=cc, Cyx=cc, Czy=cc)
+    return out
+
+
+def _fingerprint(controllers):
+    """A hashable, exact key of shipped controllers (None: the process's own designs)."""
+    if controllers is None:
+        return None
+    mats = tuple(controllers.siso) + tuple(controllers.mimo)
+    return (controllers.coupling, controllers.frequency_unit) + tuple((m.shape, m.tobytes()) for m in mats)
+
+
+class StmDiagrams:
+    """The compiled STM loops of one process, one per structure, re-parameterized per sample.
+
+    The key holds everything that shapes the diagram but the true plant's Table 1: the
+    scenario (its noise seed and scan duration aside: they are arguments of the run), the
+    loop delay and the controllers. On a miss the sample's own diagram is built (the plain
+    path, :func:`~piezokit.cases.stm.scenario.simulate`'s ``make``) and kept; a hit runs the
+    kept diagram with the sample's plant blocks (:func:`stm_plant_blocks`). At most ``size``
+    diagrams are kept (least recently used dropped), so a sweep over a scenario field that
+    changes every sample only costs what a rebuild costs.
+
+    Parameters
+    ----------
+    size : int
+        Diagrams kept.
+    """
+
+    def __init__(self, size: int = 8) -> None:
+        self.size = V.integer("size", size, minimum=1)
+        self._kept: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()      # a Dask worker may run tasks in threads
+        self.hits = 0
+        self.misses = 0
+
+    @staticmethod
+    def key(t: "StmTarget", delay: float):
+        """The structure of target ``t`` with loop delay ``delay`` (s).
+
+        Parameters
+        ----------
+        t : StmTarget
+        delay : float
+
+        Returns
+        -------
+        tuple
+        """
+        sc = t.scenario
+        sc = dataclasses.replace(sc, sim=dataclasses.replace(sc.sim, seed=0, duration=0.0))
+        return (sc, float(delay), _fingerprint(t.controllers))
+
+    def compiled(self, t: "StmTarget", plant, delay: float):
+        """The ``compiled`` argument of :func:`~piezokit.cases.stm.scenario.simulate` for a sample.
+
+        Parameters
+        ----------
+        t : StmTarget
+        plant : StmModel
+            The sample's true plant.
+        delay : float
+            The loop delay (s, whole plant steps).
+
+        Returns
+        -------
+        callable
+            ``make -> CompiledDiagram``.
+        """
+        key = self.key(t, delay)
+
+        def get(make):
+            with self._lock:
+                base = self._kept.get(key)
+                if base is not None:
+                    self.hits += 1
+                    self._kept.move_to_end(key)
+            if base is not None:
+                return base.with_parameters(stm_plant_blocks(plant))
+            base = make()                          # built for this very plant
+            with self._lock:
+                self.misses += 1
+                self._kept[key] = base
+                while len(self._kept) > self.size:
+                    self._kept.popitem(last=False)
+            return base
+
+        return get
+
+
 class StmCase:
-    """Sweep adapter of the ``stm`` scenario model (:mod:`piezokit.cases.stm.scenario`)."""
+    """Sweep adapter of the ``stm`` scenario model (:mod:`piezokit.cases.stm.scenario`).
+
+    Parameters
+    ----------
+    reuse : bool
+        Re-parameterize one compiled diagram per structure and process (:class:`StmDiagrams`);
+        False rebuilds the diagram for every sample (the reference path the tests compare with).
+    """
 
     name = "stm"
+
+    def __init__(self, reuse: bool = True) -> None:
+        self.reuse = bool(reuse)
+
+    @property
+    def diagrams(self) -> StmDiagrams | None:
+        """This process's diagrams (:data:`DIAGRAMS`; the adapter travels to the workers with
+        every task, the diagrams stay in each process), or None without ``reuse``."""
+        return DIAGRAMS if self.reuse else None
 
     @property
     def metrics(self) -> dict:
@@ -247,7 +392,9 @@ class StmCase:
 
         plant, delay = self._plant(t)
         self.check(t)
-        r = simulate(t.scenario, plant=plant, delay=delay, controllers=t.controllers)
+        diagrams = self.diagrams
+        compiled = None if diagrams is None else diagrams.compiled(t, plant, delay)
+        r = simulate(t.scenario, plant=plant, delay=delay, controllers=t.controllers, compiled=compiled)
         m = dict(r.metrics)
         m["loop_delay_s"] = delay
         return m
@@ -269,6 +416,9 @@ class StmCase:
         plant, delay = self._plant(t)
         return run(t.scenario, Path(out_dir), plant=plant, delay=delay, controllers=t.controllers)
 
+
+#: The compiled STM loops of this process (module state: one per worker process).
+DIAGRAMS = StmDiagrams()
 
 #: Scenario model -> sweep adapter.
 CASES = {"stm": StmCase()}

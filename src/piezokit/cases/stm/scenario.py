@@ -201,7 +201,7 @@ def _speed(traj) -> float:
 
 
 def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | None = None,
-             delay: float = 0.0, controllers=None) -> StmRun:
+             delay: float = 0.0, controllers=None, compiled=None) -> StmRun:
     """Design (cached), build and simulate one scenario.
 
     Parameters
@@ -221,6 +221,12 @@ def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | N
         scenario's readings, cached per process). A sweep synthesizes them once and ships the
         same controllers to every worker: a synthesis redone in another process with another
         number of BLAS threads can differ in the last bits, which a bisection on γ amplifies.
+    compiled : callable, optional
+        Called as ``compiled(make)``, where ``make()`` builds and compiles the closed loop of
+        these arguments; returns the compiled diagram to run. A sweep passes its per-process
+        cache, which calls ``make()`` once per structure and re-parameterizes the result for
+        each plant (:meth:`~piezokit.sim.compile.CompiledDiagram.with_parameters`). Default:
+        ``make()``.
 
     Returns
     -------
@@ -247,9 +253,12 @@ def simulate(sc: Scenario, *, duration: float | None = None, plant: StmModel | N
         zs = (lambda t: surf.height(*traj.reference(t - ts)))
     from piezokit.cases.stm.model import build_diagram
 
-    d = build_diagram(mdl if plant is None else plant, ds.controller(kind), sc.sim.dt, surface=zs,
-                      pos_ref=pos_ref, delay=delay, controller_model=mdl)
-    res = d.build().simulate(ts + t_scan, seed=sc.sim.seed, log_every=sc.sim.log_every)
+    def make():
+        return build_diagram(mdl if plant is None else plant, ds.controller(kind), sc.sim.dt, surface=zs,
+                             pos_ref=pos_ref, delay=delay, controller_model=mdl).build()
+
+    cd = make() if compiled is None else compiled(make)
+    res = cd.simulate(ts + t_scan, seed=sc.sim.seed, log_every=sc.sim.log_every)
     win = res.time >= ts - 1e-12
     m = scan_metrics(res, win, traj, mdl)
     m.update(trajectory=sc.trajectory, case=sc.case, steps=int(round((ts + t_scan) / sc.sim.dt)) + 1)

@@ -33,6 +33,23 @@ class BoucWen(NonlinearBlock):
         self.params = params
         super().__init__(name, (1,), (1,), input_labels=["v"], unit=unit)
 
+    def with_parameters(self, value) -> "BoucWen":
+        """This block with the Bouc-Wen set ``value`` (``BoucWenParams``, or a block).
+
+        Parameters
+        ----------
+        value : BoucWenParams or BoucWen
+
+        Returns
+        -------
+        BoucWen
+        """
+        from piezokit.hysteresis.bouc_wen import BoucWenParams
+
+        if isinstance(value, BoucWenParams):
+            return BoucWen(value, self.name, unit=self.unit)
+        return self._same_block(value, "BoucWenParams or a BoucWen block")
+
     def pack(self, dt):
         # state: [x_h, v_prev]
         return Packed(CODE, self.params.pack(), np.zeros(0, np.int64), np.zeros(2), True)

@@ -66,6 +66,25 @@ class LTI(LinearBlock):
         self.sample_period = float(sys.dt) if sys.dt else 0.0
         super().__init__(name, (sys.ninputs,), (sys.noutputs,), unit=unit)
 
+    def with_parameters(self, value) -> "LTI":
+        """This block with the system ``value`` (python-control StateSpace or TransferFunction,
+        or an :class:`LTI` block of the same name); see :meth:`Block.with_parameters`.
+
+        Parameters
+        ----------
+        value : control.StateSpace, control.TransferFunction or LTI
+
+        Returns
+        -------
+        LTI
+        """
+        if isinstance(value, (control.StateSpace, control.TransferFunction)):
+            try:
+                return LTI(value, self.name, unit=self.unit)
+            except ParameterError as exc:
+                raise ParameterError(f"{self.name}: {exc}") from None
+        return self._same_block(value, "a python-control StateSpace or TransferFunction, or an LTI block")
+
     @property
     def is_sampled(self) -> bool:
         """True for a discrete-time system (runs at its own sample period)."""
@@ -99,6 +118,25 @@ class Gain(LinearBlock):
             raise ParameterError("gain: contains NaN or inf")
         self.k = k
         super().__init__(name, (k.shape[1],), (k.shape[0],), unit=unit)
+
+    def with_parameters(self, value) -> "Gain":
+        """This block with the gain ``value`` (a scalar, applied to each element, or a matrix
+        of the same shape; or a :class:`Gain` block of the same name).
+
+        Parameters
+        ----------
+        value : float, array_like or Gain
+
+        Returns
+        -------
+        Gain
+        """
+        if isinstance(value, Gain):
+            return self._same_block(value, "a gain")
+        try:
+            return Gain(value, self.name, width=self.k.shape[1], unit=self.unit)
+        except (ParameterError, TypeError, ValueError) as exc:
+            raise ParameterError(f"{self.name}: {exc}") from None
 
     def matrices(self):
         p, m = self.k.shape

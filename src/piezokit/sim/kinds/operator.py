@@ -77,6 +77,25 @@ class Hysteresis(NonlinearBlock):
         self.u0 = V.real("u0", u0)
         super().__init__(name, (1,), (1,), unit=unit)
 
+    def with_parameters(self, value) -> "Hysteresis":
+        """This block (same ``u0``) with the operator ``value`` (a model dataclass, or a block).
+        A compiled diagram accepts it if the memory keeps its size.
+
+        Parameters
+        ----------
+        value : dataclass of piezokit.hysteresis or Hysteresis
+
+        Returns
+        -------
+        Hysteresis
+        """
+        if isinstance(value, Hysteresis):
+            return self._same_block(value, "a hysteresis model")
+        try:
+            return Hysteresis(value, self.name, u0=self.u0, unit=self.unit)
+        except ParameterError as exc:
+            raise ParameterError(f"{self.name}: {exc}") from None
+
     def pack(self, dt):
         fp, ip, st = self.model.engine_spec(self.u0)
         fp = np.ascontiguousarray(fp, np.float64)

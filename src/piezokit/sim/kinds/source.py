@@ -172,6 +172,24 @@ class WhiteNoise(SourceBlock):
         self.asd = V.nonnegative("asd", asd)
         super().__init__(name, width, unit)
 
+    def with_parameters(self, value) -> "WhiteNoise":
+        """This source with the amplitude spectral density ``value`` (or a block).
+
+        Parameters
+        ----------
+        value : float or WhiteNoise
+
+        Returns
+        -------
+        WhiteNoise
+        """
+        if isinstance(value, WhiteNoise):
+            return self._same_block(value, "an ASD")
+        try:
+            return WhiteNoise(value, self.name, width=self.outputs[0].width, unit=self.unit)
+        except ParameterError as exc:
+            raise ParameterError(f"{self.name}: {exc}") from None
+
     def samples(self, t, rng):
         return self.chunk(0, t, rng, t[1] - t[0] if len(t) > 1 else 1.0)
 

@@ -31,6 +31,23 @@ class StickSlip(NonlinearBlock):
         self.substeps = V.integer("substeps", substeps, minimum=1)
         super().__init__(name, (1,), (1,), input_labels=["x_p"], unit=unit)
 
+    def with_parameters(self, value) -> "StickSlip":
+        """This block (same sub-steps) with the LuGre set ``value`` (``LuGreParams``, or a block).
+
+        Parameters
+        ----------
+        value : LuGreParams or StickSlip
+
+        Returns
+        -------
+        StickSlip
+        """
+        from piezokit.dynamics.friction import LuGreParams
+
+        if isinstance(value, LuGreParams):
+            return StickSlip(value, self.name, substeps=self.substeps, unit=self.unit)
+        return self._same_block(value, "LuGreParams or a StickSlip block")
+
     def pack(self, dt):
         # state: [x_s, v_s, z, x_p previous]
         return Packed(CODE, self.params.pack(), np.array([self.substeps], np.int64),

@@ -1,0 +1,206 @@
+"""New parameters for a compiled diagram without a rebuild
+(:meth:`piezokit.sim.compile.CompiledDiagram.with_parameters`).
+
+A build keeps what it made the arrays from (:class:`Recipe`: the blocks, the wiring, the
+units). Re-parameterizing replaces the named blocks by their
+:meth:`~piezokit.sim.base.Block.with_parameters`, packs them again by the code path of
+:meth:`Diagram.build <piezokit.sim.diagram.Diagram.build>` — a merged linear group that holds
+one of them goes through :func:`~piezokit.sim.diagram._merge_linear` again (the same stacking,
+the same algebraic-loop solve, the same exponential), any other block through its
+``pack(dt)`` — checks that every new unit has the layout of the old one (name, inputs,
+outputs, direct feedthrough, state size, sample period), and splices the new parameter
+vectors into copies of the flat arrays. Schedule, offsets and state layout are untouched, so
+the result is the one a build of the modified diagram gives, bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from piezokit.errors import DiagramError, ParameterError
+from piezokit.sim import kinds
+from piezokit.sim.base import Block, LinearBlock, SourceBlock
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """What a compiled diagram was packed from (kept by :meth:`Diagram.build`).
+
+    Attributes
+    ----------
+    dt : float
+        Plant step (s).
+    blocks : dict
+        Block name -> block, as in the diagram (after earlier overrides).
+    wires : dict
+        (block, input port, element) -> (output port, element), a copy of the diagram's.
+    needed, held : frozenset
+        Output elements read outside their group; blocks whose outputs are held (the hold rule).
+    units : tuple of Unit
+        The units in the order of the compiled arrays.
+    spans : dict
+        Per merged linear group (keyed by its first member): (member names, first unit, end).
+    """
+
+    dt: float
+    blocks: dict
+    wires: dict
+    needed: frozenset
+    held: frozenset
+    units: tuple
+    spans: dict
+    group_of: dict = field(init=False, repr=False)
+    unit_of: dict = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "group_of", {n: key for key, (names, _, _) in self.spans.items() for n in names})
+        object.__setattr__(self, "unit_of", {u.block.name: i for i, u in enumerate(self.units) if u.block is not None})
+
+
+def _widths(ports) -> list[int]:
+    return [p.width for p in ports]
+
+
+def _check_block(old: Block, new: Block) -> None:
+    """Refuse a new block whose ports, states or sampling differ from the compiled one's."""
+    name = old.name
+    if type(new) is not type(old):  # pragma: no cover - with_parameters returns the same class
+        raise ParameterError(f"{name}: expected a {type(old).__name__}, got {type(new).__name__}")
+    wi, wo = _widths(old.inputs), _widths(old.outputs)
+    ni, no = _widths(new.inputs), _widths(new.outputs)
+    if (ni, no) != (wi, wo):
+        raise ParameterError(f"{name}: the new value has input widths {ni} and output widths {no}, the block "
+                             f"{wi} and {wo}; a compiled diagram keeps its wiring (rebuild the diagram)")
+    if isinstance(old, LinearBlock):
+        n0, n1 = old.matrices()[0].shape[0], new.matrices()[0].shape[0]
+        if n0 != n1:
+            raise ParameterError(f"{name}: the new system has {n1} states, the block {n0}; a compiled "
+                                 "diagram keeps its state layout (rebuild the diagram)")
+        s0, s1 = getattr(old, "sample_period", 0.0), getattr(new, "sample_period", 0.0)
+        if s0 != s1:
+            raise ParameterError(f"{name}: the new system has sample period {s1} s, the block {s0} s "
+                                 "(0: continuous); a compiled diagram keeps its schedule (rebuild the diagram)")
+    if isinstance(old, SourceBlock) and new.hold != old.hold:
+        raise ParameterError(f"{name}: the new source holds {new.hold!r} between steps, the block {old.hold!r}; "
+                             "the hold rule is part of the compiled diagram")
+
+
+def _check_unit(old, new, label: str) -> None:
+    """Refuse a re-packed unit whose layout differs from the compiled one's."""
+    hint = " (rebuild the diagram)"
+    if old.packed.kind == kinds.DELAY:
+        hint = " (a Delay built with max_time= accepts any delay up to it)"
+    pairs = (
+        ("kind", kinds.NAMES.get(old.packed.kind), kinds.NAMES.get(new.packed.kind)),
+        ("unit", old.name, new.name),
+        ("inputs", old.inputs, new.inputs),
+        ("outputs", old.outputs, new.outputs),
+        ("state size", len(old.packed.x0), len(new.packed.x0)),
+        ("sample period (steps)", old.packed.period, new.packed.period),
+        ("state owner", old.state_of, new.state_of),
+    )
+    for what, a, b in pairs:
+        if a != b:
+            shown = f": {a} -> {b}" if what in ("state size", "sample period (steps)", "kind") else ""
+            raise ParameterError(f"{label}: the new parameters change the {what} of unit {old.name}{shown}; "
+                                 f"a compiled diagram keeps its schedule and state layout{hint}")
+    if old.packed.feedthrough != new.packed.feedthrough or not np.array_equal(old.feedthrough, new.feedthrough):
+        raise ParameterError(f"{label}: the new parameters change which outputs of unit {old.name} depend "
+                             f"directly on its inputs (the schedule); rebuild the diagram")
+
+
+def _check_finite(u, label: str) -> None:
+    if not (np.all(np.isfinite(u.packed.fp)) and np.all(np.isfinite(u.packed.x0))):
+        raise ParameterError(f"{label}: the new parameters pack to NaN or inf (unit {u.name})")
+
+
+def _segments(offsets: np.ndarray, total: int) -> list[tuple[int, int]]:
+    ends = list(offsets[1:]) + [total]
+    return [(int(a), int(b)) for a, b in zip(offsets, ends)]
+
+
+def with_parameters(cd, overrides):
+    """See :meth:`piezokit.sim.compile.CompiledDiagram.with_parameters`."""
+    from piezokit.sim.compile import _linked_ip
+    from piezokit.sim.diagram import _merge_linear, _single_unit
+
+    rc = cd.recipe
+    if rc is None:
+        raise ParameterError("with_parameters: this CompiledDiagram was not made by Diagram.build "
+                             "(it has no recipe to re-pack from)")
+    if not isinstance(overrides, Mapping):
+        raise ParameterError(f"overrides: expected a mapping of block name -> new value, got {type(overrides).__name__}")
+    new_blocks: dict[str, Block] = {}
+    for name, value in overrides.items():
+        old = rc.blocks.get(name) if isinstance(name, str) else None
+        if old is None:
+            raise ParameterError(f"overrides: no block named {name!r}; the blocks are {', '.join(rc.blocks)}")
+        new = old.with_parameters(value)
+        _check_block(old, new)
+        new_blocks[name] = new
+    units = list(rc.units)
+    changed: dict[int, object] = {}
+    for key in dict.fromkeys(rc.group_of[n] for n in new_blocks if n in rc.group_of):
+        names, start, stop = rc.spans[key]
+        label = ", ".join(n for n in names if n in new_blocks)
+        try:
+            fresh = _merge_linear([new_blocks.get(n, rc.blocks[n]) for n in names], rc.wires, rc.needed,
+                                  rc.dt, rc.held)
+        except DiagramError as exc:
+            raise ParameterError(f"{label}: {exc}") from None
+        if len(fresh) != stop - start:
+            raise ParameterError(f"{label}: the new parameters change which outputs of the linear group "
+                                 f"{units[start].name} depend directly on its inputs (the schedule); "
+                                 "rebuild the diagram")
+        for i, u in zip(range(start, stop), fresh):
+            _check_unit(units[i], u, label)
+            _check_finite(u, label)
+            changed[i] = u
+    for name, blk in new_blocks.items():
+        if name in rc.group_of:
+            continue
+        i = rc.unit_of[name]
+        try:
+            u = _single_unit(blk, rc.dt, rc.wires)
+        except DiagramError as exc:
+            raise ParameterError(str(exc).removeprefix("build: ")) from None
+        _check_unit(units[i], u, name)
+        _check_finite(u, name)
+        changed[i] = u
+    if not changed:
+        return dataclasses.replace(cd, recipe=dataclasses.replace(rc, blocks={**rc.blocks, **new_blocks}))
+    # the signal map of the (unchanged) outputs, to link first-order-hold inputs as the build does
+    sig_of, producer, out_off = {}, {}, []
+    for ui, u in enumerate(units):
+        out_off.append(len(sig_of))
+        for k in u.outputs:
+            producer[k] = ui
+            sig_of[k] = len(sig_of)
+    fseg = _segments(cd.fp_off, len(cd.fp))
+    iseg = _segments(cd.ip_off, len(cd.ip))
+    fps, ips, xs = [], [], []
+    for i in range(len(units)):
+        if i in changed:
+            u = units[i] = changed[i]
+            fps.append(u.packed.fp)
+            ips.append(_linked_ip(u, producer, sig_of, out_off))
+            xs.append(u.packed.x0)
+        else:
+            fps.append(cd.fp[fseg[i][0]:fseg[i][1]])
+            ips.append(cd.ip[iseg[i][0]:iseg[i][1]])
+            xs.append(cd.x0[cd.x_off[i]:cd.x_off[i] + cd.x_len[i]])
+    fp_off = np.cumsum([0] + [len(f) for f in fps[:-1]]).astype(np.int64)
+    ip_off = np.cumsum([0] + [len(f) for f in ips[:-1]]).astype(np.int64)
+    recipe = dataclasses.replace(rc, blocks={**rc.blocks, **new_blocks}, units=tuple(units))
+    return dataclasses.replace(
+        cd,
+        fp_off=fp_off, fp=np.concatenate(fps + [np.zeros(0)]).astype(np.float64),
+        ip_off=ip_off, ip=np.concatenate(ips + [np.zeros(0, np.int64)]).astype(np.int64),
+        x0=np.concatenate(xs + [np.zeros(0)]).astype(np.float64),
+        sources=tuple((i, u.block) for i, u in enumerate(units) if u.packed.kind == kinds.SOURCE),
+        continuous={u.name: u.continuous for u in units if u.continuous is not None},
+        recipe=recipe)
