@@ -46,3 +46,32 @@ def test_nominal_sample_is_the_plain_run_and_delays_are_whole_steps():
     with threadpool_limits(1):
         late = ad.evaluate(replace(t, delay=2.6e-6))
     assert late["loop_delay_s"] == pytest.approx(3e-6) and late["max_dev_pct"] != plain["max_dev_pct"]
+
+
+def test_reused_diagrams_give_the_rows_of_a_rebuild_sample_by_sample():
+    """Every Table 1 field perturbed at once (so a Table 1 reading of build_diagram missing
+    from stm_plant_blocks changes a sample), both controllers, with and without a loop delay:
+    the kept diagram re-parameterized per sample equals the per-sample rebuild, bit for bit."""
+    import dataclasses as dc
+
+    import numpy as np
+    from threadpoolctl import threadpool_limits
+
+    from piezokit.sweep.targets import DIAGRAMS, StmCase
+
+    sc = _sc()
+    new, old = StmCase(), StmCase(reuse=False)
+    base = new.base(sc)
+    fields = [f.name for f in dc.fields(base.table1) if isinstance(getattr(base.table1, f.name), float)]
+    assert len(fields) >= 16
+    rng = np.random.default_rng(5)
+    hits = DIAGRAMS.hits
+    with threadpool_limits(1):
+        for i in range(8):      # 4 structures (case x delay), each met twice
+            t1 = dc.replace(base.table1, **{f: getattr(base.table1, f) * rng.uniform(0.9, 1.1) for f in fields})
+            s = dc.replace(sc, case="II" if i % 2 else "III", sim=dc.replace(sc.sim, seed=i))
+            t = dc.replace(base, scenario=s, table1=t1, delay=1e-6 if (i // 2) % 2 else 0.0)
+            a, b = new.evaluate(t), old.evaluate(t)
+            assert a.keys() == b.keys()
+            assert all(a[k] == b[k] for k in a), (i, {k: (a[k], b[k]) for k in a if a[k] != b[k]})
+    assert DIAGRAMS.hits - hits >= 4        # the re-parameterized path ran, not only rebuilds
