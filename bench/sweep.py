@@ -8,10 +8,12 @@
 2. **Per-sample overhead.** The same machinery with a case whose evaluation returns at once:
    the wall time per sample is then only dispatch (pickling, loky queues), the progress bar
    and the Parquet appends, compared with a 50 ms simulation.
-3. **Build cost.** One STM sample split into what a parameter change costs in Python (new
-   models, diagram built and compiled into flat arrays) and the kernel run itself.
+3. **Build cost.** What a parameter change costs per STM sample: the rebuild of the diagram
+   (the path before ``CompiledDiagram.with_parameters``) against re-parameterizing the kept
+   one, beside the kernel run and the whole sample on either path (CPU times, interleaved).
 
-Run: ``PYTHONPATH=src .venv/bin/python bench/sweep.py [--repeat 5] [--samples 48]``.
+Run: ``PYTHONPATH=src .venv/bin/python bench/sweep.py [--repeat 5] [--samples 48] [--only build]``
+(``--only build`` takes at least 21 repetitions).
 """
 
 from __future__ import annotations
@@ -120,47 +122,85 @@ def overhead(repeat: int, n: int = 400) -> None:
 
 
 def build_cost(repeat: int) -> None:
-    from dataclasses import replace
+    """Per-sample cost of a parameter change: the rebuild against ``with_parameters``.
+
+    Interleaved, each repetition draws a new true plant (Table 1 perturbed by up to 10 %, as
+    a sweep sample does), then times in one process, BLAS pinned to one thread as in a sweep:
+    (a) the rebuild a sample used to do (``build_diagram`` + ``Diagram.build``), (b) the same
+    compiled diagram from the kept one (``stm_plant_blocks`` + ``with_parameters``), (c) the
+    kernel run, and (d, e) the whole sample through the sweep adapter (sources, run,
+    metrics) on the rebuild path and on the kept-diagram path. CPU times (process_time),
+    medians.
+    """
+    from dataclasses import fields, replace
+
+    from threadpoolctl import threadpool_limits
 
     from piezokit import scenarios
-    from piezokit.cases.stm import scenario as S
-    from piezokit.cases.stm.designs import designs
     from piezokit.cases.stm.model import build_diagram
+    from piezokit.sweep.targets import StmCase, stm_plant_blocks
 
     _, sc = scenarios.load("stm-raster-mimo")
     sc = replace(sc, sim=replace(sc.sim, settle=0.002, duration=0.003))
-    ds = designs(sc.plant.coupling, sc.plant.frequency_unit)
-    K = ds.controller("mimo")
+    new, old = StmCase(), StmCase(reuse=False)
+    base = new.base(sc)
+    K = base.controllers.controller("mimo")
     mdl = sc.plant.model(True)
     traj = sc.scan.trajectory("raster")
-    S.simulate(sc)
-    tb, ts, tt = [], [], []
+    names = [f.name for f in fields(base.table1) if isinstance(getattr(base.table1, f.name), float)]
+    rng = np.random.default_rng(0)
+
+    def pos_ref(t):
+        return np.column_stack(traj.reference(t - sc.sim.settle))
+
+    def make(plant):
+        return build_diagram(plant, K, sc.sim.dt, pos_ref=pos_ref, controller_model=mdl).build()
+
+    threadpool_limits(limits=1)
+    kept = make(mdl)
+    new.evaluate(base)                  # fills the adapter's kept diagram
+    rows = {k: [] for k in ("rebuild", "with_parameters", "kernel", "sample_rebuild", "sample_kept")}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        d = build_diagram(mdl, K, sc.sim.dt, pos_ref=lambda t: np.column_stack(traj.reference(t)))
-        cd = d.build()
-        t1 = time.perf_counter()
-        cd.simulate(0.005, seed=0, log_every=10)
-        t2 = time.perf_counter()
-        S.simulate(sc)
-        t3 = time.perf_counter()
-        tb.append(t1 - t0)
-        ts.append(t2 - t1)
-        tt.append(t3 - t2)
-    print(f"\n3. one STM sample (5 001 steps), medians of {repeat}: diagram build + compile to arrays "
-          f"{statistics.median(tb) * 1e3:.0f} ms, kernel run {statistics.median(ts) * 1e3:.0f} ms, "
-          f"whole sample (sources, metrics) {statistics.median(tt) * 1e3:.0f} ms")
+        t1 = replace(base.table1, **{n: getattr(base.table1, n) * rng.uniform(0.9, 1.1) for n in names})
+        plant = replace(mdl, table1=t1)
+        target = replace(base, table1=t1)
+        c0 = time.process_time()
+        make(plant)
+        c1 = time.process_time()
+        cd = kept.with_parameters(stm_plant_blocks(plant))
+        c2 = time.process_time()
+        cd.simulate(sc.sim.settle + sc.sim.duration, seed=0, log_every=sc.sim.log_every)
+        c3 = time.process_time()
+        old.evaluate(target)
+        c4 = time.process_time()
+        new.evaluate(target)
+        c5 = time.process_time()
+        for k, v in zip(rows, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4)):
+            rows[k].append(v)
+    med = {k: statistics.median(v) * 1e3 for k, v in rows.items()}
+    print(f"\n3. one STM sample (5 001 steps, case III), CPU ms, medians of {repeat} interleaved runs, 1 BLAS thread")
+    print(f"   rebuild (build_diagram + Diagram.build)   {med['rebuild']:7.2f}")
+    print(f"   with_parameters (+ stm_plant_blocks)      {med['with_parameters']:7.2f}   "
+          f"rebuild / with_parameters = {med['rebuild'] / med['with_parameters']:.1f}x")
+    print(f"   kernel run                                {med['kernel']:7.2f}")
+    print(f"   whole sample, rebuild path                {med['sample_rebuild']:7.2f}")
+    print(f"   whole sample, kept diagram                {med['sample_kept']:7.2f}   "
+          f"ratio {med['sample_rebuild'] / med['sample_kept']:.2f}x")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--samples", type=int, default=48)
+    ap.add_argument("--only", choices=("build", "overhead", "speedup"), help="run one section")
     a = ap.parse_args()
     print(f"machine: {psutil.cpu_count()} CPUs, load average {psutil.getloadavg()}")
-    build_cost(a.repeat)
-    overhead(a.repeat)
-    speedup(a.repeat, a.samples)
+    if a.only in (None, "build"):
+        build_cost(max(a.repeat, 21) if a.only else a.repeat)
+    if a.only in (None, "overhead"):
+        overhead(a.repeat)
+    if a.only in (None, "speedup"):
+        speedup(a.repeat, a.samples)
     print(f"load average at the end {psutil.getloadavg()}")
 
 
