@@ -193,3 +193,27 @@ def test_a_value_that_changes_the_schedule_is_refused():
         cd.with_parameters({"k": 0.0})      # a zero gain has no feedthrough: its view unit would go
     with pytest.raises(ParameterError, match=r"k: gain: expected a finite number, got inf"):
         cd.with_parameters({"k": np.inf})
+
+
+# ---------------------------------------------------------------- a hysteresis operator
+def _pi_loop(weights):
+    from piezokit.hysteresis.prandtl_ishlinskii import PIParams
+
+    d = sim.Diagram(1e-6)
+    r = d.add(sim.Sine(2.0, 1e3, "r"))
+    h = d.add(sim.Hysteresis(PIParams(np.linspace(0.0, 1.5, len(weights)), np.asarray(weights)), "h"))
+    g = d.add(sim.LTI(dyn.first_order_lag(1.0, 2 * np.pi * 3e3), "g"))
+    d.connect(r.output, h.input)
+    d.connect(h.output, g.input)
+    d.probe(g.output, "y")
+    return d.build()
+
+
+def test_a_hysteresis_operator_takes_new_weights_but_keeps_its_memory_size():
+    from piezokit.hysteresis.prandtl_ishlinskii import PIParams
+
+    cd = _pi_loop([1.0, 0.3, 0.2, 0.1])
+    w = [0.9, 0.4, 0.1, 0.25]
+    _same_run(_pi_loop(w), cd.with_parameters({"h": PIParams(np.linspace(0.0, 1.5, 4), np.asarray(w))}), 2e-3)
+    with pytest.raises(ParameterError, match=r"h: the new parameters change the state size of unit h: 4 -> 5"):
+        cd.with_parameters({"h": PIParams(np.linspace(0.0, 1.5, 5), np.ones(5))})
