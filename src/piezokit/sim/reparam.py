@@ -123,27 +123,27 @@ def _segments(offsets: np.ndarray, total: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(offsets, ends)]
 
 
-def with_parameters(cd, overrides):
-    """See :meth:`piezokit.sim.compile.CompiledDiagram.with_parameters`."""
-    from piezokit.sim.compile import _linked_ip
-    from piezokit.sim.diagram import _merge_linear, _single_unit
-
-    rc = cd.recipe
-    if rc is None:
-        raise ParameterError("with_parameters: this CompiledDiagram was not made by Diagram.build "
-                             "(it has no recipe to re-pack from)")
+def _new_blocks(rc: Recipe, overrides) -> dict[str, Block]:
+    """Each override as a block (its ``with_parameters``), checked against the compiled one."""
     if not isinstance(overrides, Mapping):
         raise ParameterError(f"overrides: expected a mapping of block name -> new value, got {type(overrides).__name__}")
-    new_blocks: dict[str, Block] = {}
+    out: dict[str, Block] = {}
     for name, value in overrides.items():
         old = rc.blocks.get(name) if isinstance(name, str) else None
         if old is None:
             raise ParameterError(f"overrides: no block named {name!r}; the blocks are {', '.join(rc.blocks)}")
         new = old.with_parameters(value)
         _check_block(old, new)
-        new_blocks[name] = new
-    units = list(rc.units)
-    changed: dict[int, object] = {}
+        out[name] = new
+    return out
+
+
+def _repacked_groups(rc: Recipe, new_blocks: dict) -> dict[int, object]:
+    """Unit index -> new unit, for the merged linear groups that hold a new block (merged and
+    discretized again by the build's :func:`~piezokit.sim.diagram._merge_linear`)."""
+    from piezokit.sim.diagram import _merge_linear
+
+    changed = {}
     for key in dict.fromkeys(rc.group_of[n] for n in new_blocks if n in rc.group_of):
         names, start, stop = rc.spans[key]
         label = ", ".join(n for n in names if n in new_blocks)
@@ -154,12 +154,20 @@ def with_parameters(cd, overrides):
             raise ParameterError(f"{label}: {exc}") from None
         if len(fresh) != stop - start:
             raise ParameterError(f"{label}: the new parameters change which outputs of the linear group "
-                                 f"{units[start].name} depend directly on its inputs (the schedule); "
+                                 f"{rc.units[start].name} depend directly on its inputs (the schedule); "
                                  "rebuild the diagram")
         for i, u in zip(range(start, stop), fresh):
-            _check_unit(units[i], u, label)
+            _check_unit(rc.units[i], u, label)
             _check_finite(u, label)
             changed[i] = u
+    return changed
+
+
+def _repacked_singles(rc: Recipe, new_blocks: dict) -> dict[int, object]:
+    """Unit index -> new unit, for the new blocks that are units of their own (``pack(dt)``)."""
+    from piezokit.sim.diagram import _single_unit
+
+    changed = {}
     for name, blk in new_blocks.items():
         if name in rc.group_of:
             continue
@@ -168,11 +176,17 @@ def with_parameters(cd, overrides):
             u = _single_unit(blk, rc.dt, rc.wires)
         except DiagramError as exc:
             raise ParameterError(str(exc).removeprefix("build: ")) from None
-        _check_unit(units[i], u, name)
+        _check_unit(rc.units[i], u, name)
         _check_finite(u, name)
         changed[i] = u
-    if not changed:
-        return dataclasses.replace(cd, recipe=dataclasses.replace(rc, blocks={**rc.blocks, **new_blocks}))
+    return changed
+
+
+def _spliced(cd, units: list, changed: dict) -> dict:
+    """The flat arrays with the changed units' parameters and initial states spliced in (the
+    other units' segments copied), and the sources and continuous groups of ``units``."""
+    from piezokit.sim.compile import _linked_ip
+
     # the signal map of the (unchanged) outputs, to link first-order-hold inputs as the build does
     sig_of, producer, out_off = {}, {}, []
     for ui, u in enumerate(units):
@@ -183,9 +197,8 @@ def with_parameters(cd, overrides):
     fseg = _segments(cd.fp_off, len(cd.fp))
     iseg = _segments(cd.ip_off, len(cd.ip))
     fps, ips, xs = [], [], []
-    for i in range(len(units)):
+    for i, u in enumerate(units):
         if i in changed:
-            u = units[i] = changed[i]
             fps.append(u.packed.fp)
             ips.append(_linked_ip(u, producer, sig_of, out_off))
             xs.append(u.packed.x0)
@@ -193,14 +206,26 @@ def with_parameters(cd, overrides):
             fps.append(cd.fp[fseg[i][0]:fseg[i][1]])
             ips.append(cd.ip[iseg[i][0]:iseg[i][1]])
             xs.append(cd.x0[cd.x_off[i]:cd.x_off[i] + cd.x_len[i]])
-    fp_off = np.cumsum([0] + [len(f) for f in fps[:-1]]).astype(np.int64)
-    ip_off = np.cumsum([0] + [len(f) for f in ips[:-1]]).astype(np.int64)
-    recipe = dataclasses.replace(rc, blocks={**rc.blocks, **new_blocks}, units=tuple(units))
-    return dataclasses.replace(
-        cd,
-        fp_off=fp_off, fp=np.concatenate(fps + [np.zeros(0)]).astype(np.float64),
-        ip_off=ip_off, ip=np.concatenate(ips + [np.zeros(0, np.int64)]).astype(np.int64),
+    return dict(
+        fp_off=np.cumsum([0] + [len(f) for f in fps[:-1]]).astype(np.int64),
+        fp=np.concatenate(fps + [np.zeros(0)]).astype(np.float64),
+        ip_off=np.cumsum([0] + [len(f) for f in ips[:-1]]).astype(np.int64),
+        ip=np.concatenate(ips + [np.zeros(0, np.int64)]).astype(np.int64),
         x0=np.concatenate(xs + [np.zeros(0)]).astype(np.float64),
         sources=tuple((i, u.block) for i, u in enumerate(units) if u.packed.kind == kinds.SOURCE),
-        continuous={u.name: u.continuous for u in units if u.continuous is not None},
-        recipe=recipe)
+        continuous={u.name: u.continuous for u in units if u.continuous is not None})
+
+
+def with_parameters(cd, overrides):
+    """See :meth:`piezokit.sim.compile.CompiledDiagram.with_parameters`."""
+    rc = cd.recipe
+    if rc is None:
+        raise ParameterError("with_parameters: this CompiledDiagram was not made by Diagram.build "
+                             "(it has no recipe to re-pack from)")
+    new_blocks = _new_blocks(rc, overrides)
+    changed = {**_repacked_groups(rc, new_blocks), **_repacked_singles(rc, new_blocks)}
+    units = [changed.get(i, u) for i, u in enumerate(rc.units)]
+    recipe = dataclasses.replace(rc, blocks={**rc.blocks, **new_blocks}, units=tuple(units))
+    if not changed:
+        return dataclasses.replace(cd, recipe=recipe)
+    return dataclasses.replace(cd, recipe=recipe, **_spliced(cd, units, changed))
