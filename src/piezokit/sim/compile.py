@@ -84,19 +84,6 @@ def _toposort(units: list[Unit], producer: dict) -> list[int]:
     return order
 
 
-def _linked_ip(u: Unit, producer: dict, sig_of: dict, out_off) -> np.ndarray:
-    """The unit's ip with the first-order-hold inputs of a linear group linked to the sources
-    they read ahead from (the producer unit and the element in its output slice)."""
-    ipu = u.packed.ip
-    if u.packed.kind == kinds.LTI and len(ipu) > 3 and ipu[3] > 0:
-        ipu = ipu.copy()
-        for e in range(int(ipu[3])):
-            key = u.inputs[int(ipu[4 + 4 * e])]
-            ipu[6 + 4 * e] = producer[key]
-            ipu[7 + 4 * e] = sig_of[key] - out_off[producer[key]]
-    return ipu
-
-
 @dataclass(frozen=True)
 class CompiledDiagram:
     """A built diagram, packed for the compiled kernel.
@@ -164,7 +151,14 @@ class CompiledDiagram:
             kinds.check_code(pk.kind, u.name)
             owner_x[u.name] = nx
             shared = owner_x[u.state_of] if u.state_of is not None else nx
-            ipu = _linked_ip(u, producer, sig_of, out_off)
+            ipu = pk.ip
+            if pk.kind == kinds.LTI and len(ipu) > 3 and ipu[3] > 0:
+                # first-order-hold inputs read ahead from a source: where its samples are
+                ipu = ipu.copy()
+                for e in range(int(ipu[3])):
+                    key = u.inputs[int(ipu[4 + 4 * e])]
+                    ipu[6 + 4 * e] = producer[key]
+                    ipu[7 + 4 * e] = sig_of[key] - out_off[producer[key]]
             fp_off.append(nf); ip_off.append(ni); x_off.append(shared); x_len.append(len(pk.x0))
             fps.append(pk.fp); ips.append(ipu); xs.append(pk.x0)
             nf += len(pk.fp); ni += len(ipu); nx += len(pk.x0)
@@ -204,8 +198,9 @@ class CompiledDiagram:
         Only the named blocks are re-packed, by the code path of :meth:`Diagram.build
         <piezokit.sim.diagram.Diagram.build>`: a merged linear group that holds a changed
         block is merged and discretized again (the same matrices, the same exponential),
-        every other unit keeps its arrays. The schedule, the signal and state offsets and the
-        sources stay; ``self`` is unchanged. So ``build(diagram with the new blocks)`` and
+        every other unit is kept as it is, and the units are packed into flat arrays by
+        :meth:`from_units`. The schedule, the signal and state offsets and the sources stay;
+        ``self`` is unchanged. So ``build(diagram with the new blocks)`` and
         ``build(diagram).with_parameters(...)`` simulate bit for bit alike
         (``tests/sim/test_with_parameters.py``), at a fraction of the cost (``bench/sweep.py``).
 

@@ -166,7 +166,7 @@ class Diagram:
         from piezokit.sim.reparam import Recipe
 
         recipe = Recipe(dt=self.dt, blocks=dict(self._blocks), wires=dict(self._wires), needed=frozenset(needed),
-                        held=frozenset(held), units=tuple(units), spans=spans)
+                        held=frozenset(held), units=tuple(units), spans=spans, probes=tuple(probes))
         return dataclasses.replace(CompiledDiagram.from_units(self.dt, units, probes), recipe=recipe)
 
 

@@ -8,9 +8,11 @@ units). Re-parameterizing replaces the named blocks by their
 one of them goes through :func:`~piezokit.sim.diagram._merge_linear` again (the same stacking,
 the same algebraic-loop solve, the same exponential), any other block through its
 ``pack(dt)`` — checks that every new unit has the layout of the old one (name, inputs,
-outputs, direct feedthrough, state size, sample period), and splices the new parameter
-vectors into copies of the flat arrays. Schedule, offsets and state layout are untouched, so
-the result is the one a build of the modified diagram gives, bit for bit.
+outputs, direct feedthrough, state size, sample period), and packs the units into flat
+arrays by the build's own last step (:meth:`CompiledDiagram.from_units
+<piezokit.sim.compile.CompiledDiagram.from_units>`, 0.15 ms on the STM loop). With the same
+units in the same order the schedule, offsets and state layout come out unchanged (checked),
+so the result is the one a build of the modified diagram gives, bit for bit.
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ class Recipe:
         The units in the order of the compiled arrays.
     spans : dict
         Per merged linear group (keyed by its first member): (member names, first unit, end).
+    probes : tuple of Probe
+        The logged signals.
     """
 
     dt: float
@@ -53,6 +57,7 @@ class Recipe:
     held: frozenset
     units: tuple
     spans: dict
+    probes: tuple
     group_of: dict = field(init=False, repr=False)
     unit_of: dict = field(init=False, repr=False)
 
@@ -118,11 +123,6 @@ def _check_finite(u, label: str) -> None:
         raise ParameterError(f"{label}: the new parameters pack to NaN or inf (unit {u.name})")
 
 
-def _segments(offsets: np.ndarray, total: int) -> list[tuple[int, int]]:
-    ends = list(offsets[1:]) + [total]
-    return [(int(a), int(b)) for a, b in zip(offsets, ends)]
-
-
 def _new_blocks(rc: Recipe, overrides) -> dict[str, Block]:
     """Each override as a block (its ``with_parameters``), checked against the compiled one."""
     if not isinstance(overrides, Mapping):
@@ -182,40 +182,6 @@ def _repacked_singles(rc: Recipe, new_blocks: dict) -> dict[int, object]:
     return changed
 
 
-def _spliced(cd, units: list, changed: dict) -> dict:
-    """The flat arrays with the changed units' parameters and initial states spliced in (the
-    other units' segments copied), and the sources and continuous groups of ``units``."""
-    from piezokit.sim.compile import _linked_ip
-
-    # the signal map of the (unchanged) outputs, to link first-order-hold inputs as the build does
-    sig_of, producer, out_off = {}, {}, []
-    for ui, u in enumerate(units):
-        out_off.append(len(sig_of))
-        for k in u.outputs:
-            producer[k] = ui
-            sig_of[k] = len(sig_of)
-    fseg = _segments(cd.fp_off, len(cd.fp))
-    iseg = _segments(cd.ip_off, len(cd.ip))
-    fps, ips, xs = [], [], []
-    for i, u in enumerate(units):
-        if i in changed:
-            fps.append(u.packed.fp)
-            ips.append(_linked_ip(u, producer, sig_of, out_off))
-            xs.append(u.packed.x0)
-        else:
-            fps.append(cd.fp[fseg[i][0]:fseg[i][1]])
-            ips.append(cd.ip[iseg[i][0]:iseg[i][1]])
-            xs.append(cd.x0[cd.x_off[i]:cd.x_off[i] + cd.x_len[i]])
-    return dict(
-        fp_off=np.cumsum([0] + [len(f) for f in fps[:-1]]).astype(np.int64),
-        fp=np.concatenate(fps + [np.zeros(0)]).astype(np.float64),
-        ip_off=np.cumsum([0] + [len(f) for f in ips[:-1]]).astype(np.int64),
-        ip=np.concatenate(ips + [np.zeros(0, np.int64)]).astype(np.int64),
-        x0=np.concatenate(xs + [np.zeros(0)]).astype(np.float64),
-        sources=tuple((i, u.block) for i, u in enumerate(units) if u.packed.kind == kinds.SOURCE),
-        continuous={u.name: u.continuous for u in units if u.continuous is not None})
-
-
 def with_parameters(cd, overrides):
     """See :meth:`piezokit.sim.compile.CompiledDiagram.with_parameters`."""
     rc = cd.recipe
@@ -228,4 +194,15 @@ def with_parameters(cd, overrides):
     recipe = dataclasses.replace(rc, blocks={**rc.blocks, **new_blocks}, units=tuple(units))
     if not changed:
         return dataclasses.replace(cd, recipe=recipe)
-    return dataclasses.replace(cd, recipe=recipe, **_spliced(cd, units, changed))
+    from piezokit.sim.compile import CompiledDiagram
+
+    out = CompiledDiagram.from_units(rc.dt, units, rc.probes)
+    for f in _LAYOUT:   # same units, same order: the packing cannot move anything
+        if not np.array_equal(getattr(out, f), getattr(cd, f)):  # pragma: no cover - a packing bug
+            raise DiagramError(f"with_parameters: internal error, the re-packed diagram moved {f}")
+    return dataclasses.replace(out, recipe=recipe)
+
+
+#: Arrays of the schedule and the signal/state layout, equal before and after a re-pack.
+_LAYOUT = ("kind", "order", "order_upd", "in_off", "in_len", "in_idx", "out_off", "out_len",
+           "x_off", "x_len", "period", "probe_idx")
