@@ -232,16 +232,16 @@ class StmDiagrams:
     loop delay and the controllers. On a miss the sample's own diagram is built (the plain
     path, :func:`~piezokit.cases.stm.scenario.simulate`'s ``make``) and kept; a hit runs the
     kept diagram with the sample's plant blocks (:func:`stm_plant_blocks`). At most ``size``
-    diagrams are kept (least recently used dropped), so a sweep over a scenario field that
-    changes every sample only costs what a rebuild costs.
+    diagrams are kept (least recently used dropped; ~0.2 MB each), so a sweep over a scenario
+    field that changes every sample only costs what a rebuild costs.
 
     Parameters
     ----------
     size : int
-        Diagrams kept.
+        Diagrams kept (the default holds a grid of 32 scenario points, cycled over the samples).
     """
 
-    def __init__(self, size: int = 8) -> None:
+    def __init__(self, size: int = 32) -> None:
         self.size = V.integer("size", size, minimum=1)
         self._kept: OrderedDict = OrderedDict()
         self._lock = threading.Lock()      # a Dask worker may run tasks in threads
