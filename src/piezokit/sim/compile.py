@@ -118,6 +118,9 @@ class CompiledDiagram:
     probe_idx: np.ndarray
     sources: tuple = field(default=())        # (unit index, SourceBlock) per source
     continuous: dict = field(default_factory=dict)
+    #: What :meth:`with_parameters` re-packs from (:class:`piezokit.sim.reparam.Recipe`; set by
+    #: :meth:`Diagram.build <piezokit.sim.diagram.Diagram.build>`).
+    recipe: object = field(default=None, repr=False, compare=False)
 
     @classmethod
     def from_units(cls, dt: float, units: list[Unit], probes) -> "CompiledDiagram":
@@ -188,6 +191,44 @@ class CompiledDiagram:
             sources=tuple((i, u.block) for i, u in enumerate(units) if u.packed.kind == kinds.SOURCE),
             continuous={u.name: u.continuous for u in units if u.continuous is not None},
         )
+
+    def with_parameters(self, overrides) -> "CompiledDiagram":
+        """A copy with new parameters for the named blocks, without rebuilding the diagram.
+
+        Only the named blocks are re-packed, by the code path of :meth:`Diagram.build
+        <piezokit.sim.diagram.Diagram.build>`: a merged linear group that holds a changed
+        block is merged and discretized again (the same matrices, the same exponential),
+        every other unit is kept as it is, and the units are packed into flat arrays by
+        :meth:`from_units`. The schedule, the signal and state offsets and the sources stay;
+        ``self`` is unchanged. So ``build(diagram with the new blocks)`` and
+        ``build(diagram).with_parameters(...)`` simulate bit for bit alike
+        (``tests/sim/test_with_parameters.py``), at a fraction of the cost (``bench/sweep.py``).
+
+        Parameters
+        ----------
+        overrides : mapping of str to object
+            Block name -> new value: what the block's
+            :meth:`~piezokit.sim.base.Block.with_parameters` accepts — for an ``LTI`` a
+            python-control system with the same inputs, outputs and number of states; for a
+            ``Gain`` a scalar or matrix; ``BoucWen`` a ``BoucWenParams``; ``Delay`` a time
+            within its ``max_time``; ``WhiteNoise`` an ASD; ``Hysteresis`` a model whose memory
+            keeps its size; any block a block of the same class and name.
+
+        Returns
+        -------
+        CompiledDiagram
+
+        Raises
+        ------
+        ParameterError
+            An unknown block name (the message lists the blocks), a value of another kind, a
+            value that changes a port width, a number of states, a sample period, a direct
+            feedthrough or the state layout (e.g. a longer delay than the buffer holds), or
+            parameters that pack to NaN or inf.
+        """
+        from piezokit.sim.reparam import with_parameters
+
+        return with_parameters(self, overrides)
 
     @property
     def n_states(self) -> int:
