@@ -131,3 +131,96 @@ def test_unstabilizable_plant_is_a1_for_lmi_and_auto():
     for method in ("lmi", "auto"):
         with pytest.raises(SynthesisError, match="A1"):
             hinf_synthesis(P, 1, 1, method=method)
+
+
+# --------------------------------------------------------------------------------------------
+# γ continuation with re-balanced coordinates (LmiOptions(continuation=True))
+
+
+def _projected_numpy(R, S, g, a, b, c, d, nmeas, ncon):
+    """The two projected inequalities of Gahinet-Apkarian evaluated in numpy (continuous
+    time), written out again here rather than taken from hinf_lmi."""
+    n = a.shape[0]
+    m1, p1 = b.shape[1] - ncon, c.shape[0] - nmeas
+    b1, b2, c1, c2 = b[:, :m1], b[:, m1:], c[:p1], c[p1:]
+    d11, d12, d21 = d[:p1, :m1], d[:p1, m1:], d[p1:, :m1]
+
+    def null(m):
+        u, s, vt = np.linalg.svd(m)
+        r = int(np.sum(s > 1e-10 * max(s[0], 1e-300)))
+        return vt[r:].T
+
+    nr = null(np.hstack([b2.T, d12.T]))
+    ns = null(np.hstack([c2, d21]))
+    mr = np.block([[a @ R + R @ a.T, R @ c1.T, b1], [c1 @ R, -g * np.eye(p1), d11],
+                   [b1.T, d11.T, -g * np.eye(m1)]])
+    ms = np.block([[a.T @ S + S @ a, S @ b1, c1.T], [b1.T @ S, -g * np.eye(m1), d11.T],
+                   [c1, d11, -g * np.eye(p1)]])
+    wr = np.block([[nr, np.zeros((n + p1, m1))], [np.zeros((m1, nr.shape[1])), np.eye(m1)]])
+    ws = np.block([[ns, np.zeros((n + m1, p1))], [np.zeros((p1, ns.shape[1])), np.eye(p1)]])
+    return wr.T @ mr @ wr, ws.T @ ms @ ws
+
+
+@pytest.mark.parametrize("k", [0, 2, 4])
+def test_certificate_is_checked_on_the_numbers(k):
+    import cvxpy as cp
+
+    from piezokit.design import hinf_lmi as L
+
+    P = singular_problem(k)
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (P.A, P.B, P.C, P.D))
+    d = d.copy()
+    d[2:, 2:] = 0.0  # the certificate does not involve D22
+    opts = LmiOptions(continuation=True)
+    lmi = hinf_synthesis(P, 1, 1, method="lmi")
+    cert, why = L._certificate(cp, 2.0 * lmi.gamma, a, b, c, d, 1, 1, 0.0, opts, 1e6)
+    assert cert is not None, why
+    R, S = cert
+    lr, ls = _projected_numpy(R, S, 2.0 * lmi.gamma, a, b, c, d, 1, 1)
+    assert np.linalg.eigvalsh((lr + lr.T) / 2).max() < 0
+    assert np.linalg.eigvalsh((ls + ls.T) / 2).max() < 0
+    assert np.linalg.eigvalsh(np.block([[R, np.eye(3)], [np.eye(3), S]])).min() > -1e-9
+    # below σ̄(D11) no certificate can exist: the check refuses whatever the solver returns
+    low = 0.5 * np.linalg.norm(d[:2, :2], 2)
+    assert L._certificate(cp, low, a, b, c, d, 1, 1, 0.0, opts, 1e6)[0] is None
+
+
+@pytest.mark.parametrize("k", range(0, 20, 3))
+def test_continuation_on_singular_problems(k):
+    P = singular_problem(k)
+    direct = hinf_synthesis(P, 1, 1, method="lmi")
+    d = hinf_synthesis(P, 1, 1, method="lmi", lmi_options=LmiOptions(continuation=True))
+    assert d.stable and d.lmi.path
+    assert d.gamma == pytest.approx(_ref_gamma(P, d.K, 1, 1), rel=1e-3)
+    # the continuation starts at 1.01 × the stage-1 optimum and only goes down from there
+    assert d.lmi.gamma_certified <= 1.01 * d.lmi.gamma_lmi * (1 + 1e-12)
+    assert d.gamma <= d.level * (1 + 1e-6)
+    assert d.gamma >= np.linalg.norm(np.asarray(P.D)[:2, :2], 2) * (1 - 1e-9)
+    assert d.lmi.gamma_certified <= 1.01 * direct.lmi.gamma_lmi * (1 + 1e-12)
+
+
+@pytest.mark.slow
+def test_continuation_improves_seed000_x():
+    """Seed 000 x (D12 = 0): the continuation certifies a lower level than stage 1 alone
+    and returns a verified controller better than the direct route's (1.98 at b = 1e6)."""
+    from piezokit.design import stm_siso_problem
+
+    prob = stm_siso_problem("x")
+    d = hinf_synthesis(prob.P, prob.nmeas, prob.ncon, method="lmi",
+                       lmi_options=LmiOptions(continuation=True))
+    direct = hinf_synthesis(prob.P, prob.nmeas, prob.ncon, method="lmi")
+    assert d.stable and direct.stable
+    assert d.lmi.gamma_certified < 0.5 * d.lmi.gamma_lmi
+    assert d.gamma < 0.8 * direct.gamma
+    assert d.gamma == pytest.approx(_ref_gamma(prob.P, d.K, prob.nmeas, prob.ncon), rel=1e-3)
+
+
+def test_continuation_options_are_validated():
+    with pytest.raises(ParameterError, match="continuation"):
+        LmiOptions(continuation=1)
+    with pytest.raises(ParameterError, match="continuation_tol"):
+        LmiOptions(continuation_tol=0.7)
+    with pytest.raises(ParameterError, match="margin"):
+        LmiOptions(margin=0.0)
+    with pytest.raises(ParameterError, match="max_programs"):
+        LmiOptions(max_programs=0)

@@ -186,7 +186,8 @@ class HinfDesign:
                 "peak_frequency_rad_s": self.peak_frequency,
                 "method": self.method, "note": self.note,
                 "lmi": None if self.lmi is None else
-                {"gamma_lmi": self.lmi.gamma_lmi, "level": self.lmi.level,
+                {"gamma_lmi": self.lmi.gamma_lmi, "gamma_certified": self.lmi.gamma_certified,
+                 "level": self.lmi.level,
                  "bound": self.lmi.bound, "coupling_margin": self.lmi.coupling_margin,
                  "controller_norm": self.lmi.controller_norm,
                  "cpu_s": self.lmi.cpu_seconds},
@@ -510,7 +511,7 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
         raise SynthesisError(f"A1: (C2, A) is not detectable (unobservable mode at {lam:.6g})")
     w0 = L.frequency_scale(As) if dt == 0 else 1.0
     As, Bs = As / w0, Bs / w0
-    if dt == 0:
+    if dt == 0 and not opts.continuation:
         As, Bs, Cs = L.balanced_coordinates(As, Bs, Cs)
     d22 = Ds[p1:, m1:].copy()
     Dz = Ds.copy()
@@ -551,7 +552,8 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
              + (BisectionStep(level, "feasible", float(gamma),
                               "stages 2-3 " + "/".join(info["statuses"][1:]),
                               time.monotonic() - t0),))
-    report = L.LmiReport(gamma_lmi=float(info["gamma1"]), level=level, bound=float(info["bound"]),
+    report = L.LmiReport(gamma_lmi=float(info["gamma1"]), gamma_certified=float(info["certified"]),
+                         level=level, bound=float(info["bound"]), path=info["path"],
                          coupling_margin=float(info["eps"]), controller_norm=float(info["kappa"]),
                          frequency_scale=float(w0), statuses=info["statuses"],
                          solve_seconds=float(wall), cpu_seconds=float(cpu))

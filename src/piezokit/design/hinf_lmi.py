@@ -67,18 +67,41 @@ class LmiOptions:
     solver_time_limit : float
         Clarabel's time limit per convex program, s (the programs are finite interior-point
         runs; this only guards a stalled solve).
+    continuation : bool
+        After stage 1, lower the level by a γ continuation with re-balanced coordinates
+        (see :func:`lmi_controller`); meant for singular problems (D12 or D21 rank-deficient),
+        whose certificates spread over more decades than one interior-point solve resolves.
+    margin : float
+        Continuation: the strictness sought for the projected inequalities, as a fraction of
+        the level (dimensionless).
+    continuation_tol : float
+        Continuation: stop when the next trial level is within this fraction of the lowest
+        certified one.
+    max_programs : int
+        Continuation: at most this many certificate programs.
     """
 
     bound: float = 1e6
     backoff: float = 2e-3
     solver_tol: float = 1e-9
     solver_time_limit: float = 300.0
+    continuation: bool = False
+    margin: float = 1e-5
+    continuation_tol: float = 0.01
+    max_programs: int = 30
 
     def __post_init__(self):
         V.positive("bound", self.bound)
         V.positive("backoff", self.backoff)
         V.positive("solver_tol", self.solver_tol)
         V.positive("solver_time_limit", self.solver_time_limit)
+        if not isinstance(self.continuation, bool):
+            raise ParameterError(f"continuation: expected a bool, got {self.continuation!r}")
+        V.positive("margin", self.margin)
+        if not 0.0 < self.continuation_tol < 0.5:
+            raise ParameterError(f"continuation_tol: expected a value in (0, 0.5), "
+                                 f"got {self.continuation_tol!r}")
+        V.integer("max_programs", self.max_programs, minimum=1)
 
 
 @dataclass(frozen=True)
@@ -88,7 +111,12 @@ class LmiReport:
     Attributes
     ----------
     gamma_lmi : float
-        Stage-1 optimum of the bounded problem (not a verified norm).
+        Stage-1 optimum of the bounded problem (not a verified norm; NaN when stage 1 failed
+        numerically and the continuation started without it).
+    gamma_certified : float
+        Lowest level at which an (R, S) certificate was found and checked on the numbers (the
+        stage-1 optimum without continuation). A controller with norm below it exists: an
+        upper bound of the infimum, not a verified norm.
     level : float
         γ_fix of stages 2-3: the level the controller was built for.
     bound : float
@@ -101,18 +129,22 @@ class LmiReport:
     frequency_scale : float
         ω₀, rad/s: the plant was solved in s/ω₀ (1 in discrete time).
     statuses : tuple of str
-        Solver status of the three stages.
+        Solver status of the stages.
+    path : tuple of (float, str)
+        Continuation: every level tried and its verdict (empty without continuation).
     solve_seconds, cpu_seconds : float
         Wall and process CPU time of the three stages, s.
     """
 
     gamma_lmi: float
+    gamma_certified: float
     level: float
     bound: float
     coupling_margin: float
     controller_norm: float
     frequency_scale: float
     statuses: tuple[str, ...]
+    path: tuple
     solve_seconds: float
     cpu_seconds: float
 
@@ -176,7 +208,7 @@ def _projected_lmis(cp, R, S, g, a, b1, b2, c1, c2, d11, d12, d21, dt):
 
 
 def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOptions, verify):
-    """Full-order controller of the (already rescaled, D22 = 0) plant by the three stages.
+    """Full-order controller of the (already rescaled, D22 = 0) plant by the LMI stages.
 
     Parameters
     ----------
@@ -188,42 +220,87 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
     dt : float
         0 for continuous time, the sample time otherwise.
     opts : LmiOptions
-        Bound, backoff and solver settings.
+        Bound, backoff, continuation and solver settings.
     verify : callable
         ``verify(kk, level) -> str``: empty when the controller passes the caller's closed-loop
-        check, else the reason. When stages 2-3 fail or ``verify`` rejects, they are retried at
-        a level 10× further above the stage-1 optimum (backoff capped at 0.5).
+        check, else the reason. When the controller stages fail or ``verify`` rejects, they are
+        retried at a level 10× further above the base level (backoff capped at 0.5).
 
     Returns
     -------
     (ak, bk, ck, dk), dict
-        Controller matrices and the stage figures (``gamma1``, ``level``, ``eps`` (coupling
-        margin α), ``kappa``, ``bound`` (the one used), ``statuses``, ``attempts`` (rejected
-        levels with reasons)).
+        Controller matrices and the stage figures (``gamma1`` (stage-1 optimum, NaN when
+        stage 1 failed and the continuation started without it), ``certified`` (lowest level
+        with a checked (R, S) certificate), ``level``, ``eps`` (coupling margin α), ``kappa``,
+        ``bound``, ``statuses``, ``attempts`` (rejected levels with reasons), ``path``
+        (continuation levels tried, with their verdicts)).
 
     Raises
     ------
     SynthesisError
-        Stage 1 is infeasible or the solver failed, or no level up to 1.5× the stage-1 optimum
-        gave a verified controller; the message names the stage and the reason.
+        Stage 1 is infeasible or the solver failed (without continuation), no level of the
+        continuation has a certificate, or no level up to 1.5× the base level gave a verified
+        controller; the message names the stage and the reason.
     """
     import cvxpy as cp
 
     n = a.shape[0]
     m1 = b.shape[1] - ncon
     p1 = c.shape[0] - nmeas
-    b1, b2 = b[:, :m1], b[:, m1:]
-    c1, c2 = c[:p1], c[p1:]
     d11, d12, d21 = d[:p1, :m1], d[:p1, m1:], d[p1:, :m1]
-    bnd = opts.bound
-    In = np.eye(n)
-    statuses = []
+    statuses: list[str] = []
+    gamma1, bnd = math.nan, opts.bound
+    try:
+        gamma1, bnd = _stage1_minimize(cp, a, b, c, d, nmeas, ncon, dt, opts, statuses)
+    except SynthesisError:
+        if not opts.continuation:
+            raise
+    path: list[tuple[float, str]] = []
+    if opts.continuation:
+        certs = _continuation(cp, a, b, c, d, nmeas, ncon, dt, opts, gamma1, bnd, statuses, path)
+    else:
+        certs = [(gamma1, (a, b, c), bnd, None)]
+    verdict = ""
+    attempts = []
+    for base, (ac, bc, cc), bnd, sigma in certs:
+        parts = (ac, bc[:, :m1], bc[:, m1:], cc[:p1], cc[p1:], d11, d12, d21)
+        backoff = opts.backoff
+        while True:
+            level = (1.0 + backoff) * max(base, 1e-12)
+            for variant in (_controller_fixed, _controller_at):
+                try:
+                    R = cp.Variable((n, n), symmetric=True)
+                    S = cp.Variable((n, n), symmetric=True)
+                    kk, av, kappa, st = variant(cp, level, opts, *parts, dt, R, S, np.eye(n), n,
+                                                ncon, nmeas, m1, p1, bnd, sigma)
+                    verdict = verify(kk, level)
+                except SynthesisError as exc:
+                    verdict = str(exc)
+                if verdict == "":
+                    return kk, {"gamma1": gamma1, "certified": certs[0][0], "level": level,
+                                "eps": av, "kappa": kappa, "bound": bnd,
+                                "statuses": tuple(statuses + st), "attempts": tuple(attempts),
+                                "path": tuple(path)}
+                attempts.append((level, verdict))
+            if backoff >= 0.5:
+                break
+            backoff = min(0.5, backoff * 10.0)
+    raise SynthesisError(f"LMI: no verified controller at levels up to {level:.6g} "
+                         f"(base level {certs[-1][0]:.6g}); last: {verdict}")
 
-    # stage 1: min gamma
+
+def _stage1_minimize(cp, a, b, c, d, nmeas, ncon, dt, opts, statuses):
+    """Stage 1: min γ over (R, S) with R, S ≤ bI; returns (γ₁, the bound used)."""
+    n = a.shape[0]
+    m1 = b.shape[1] - ncon
+    p1 = c.shape[0] - nmeas
+    In = np.eye(n)
+    bnd = opts.bound
     R = cp.Variable((n, n), symmetric=True)
     S = cp.Variable((n, n), symmetric=True)
     g = cp.Variable()
-    lr, ls = _projected_lmis(cp, R, S, g, a, b1, b2, c1, c2, d11, d12, d21, dt)
+    lr, ls = _projected_lmis(cp, R, S, g, a, b[:, :m1], b[:, m1:], c[:p1], c[p1:], d[:p1, :m1],
+                             d[:p1, m1:], d[p1:, :m1], dt)
     eps0 = 1e-9
     # a numerical failure or iteration limit (not infeasibility) is retried with the bound
     # divided by 100, twice
@@ -241,27 +318,110 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
     gamma1 = float(g.value)
     if not math.isfinite(gamma1):
         raise SynthesisError("LMI stage 1 (minimize gamma): no finite gamma")
+    return gamma1, bnd
 
-    attempts = []
-    backoff = opts.backoff
-    while True:
-        level = (1.0 + backoff) * max(gamma1, 1e-12)
-        for variant in (_controller_fixed, _controller_at):
-            try:
-                kk, av, kappa, st = variant(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21,
-                                            dt, R, S, In, n, ncon, nmeas, m1, p1, bnd)
-                verdict = verify(kk, level)
-            except SynthesisError as exc:
-                verdict = str(exc)
-            if verdict == "":
-                return kk, {"gamma1": gamma1, "level": level, "eps": av, "kappa": kappa,
-                            "bound": bnd,
-                            "statuses": tuple(statuses + st), "attempts": tuple(attempts)}
-            attempts.append((level, verdict))
-        if backoff >= 0.5:
-            raise SynthesisError(f"LMI: no verified controller at levels up to {level:.6g} "
-                                 f"(stage-1 optimum {gamma1:.6g}); last: {verdict}")
-        backoff = min(0.5, backoff * 10.0)
+
+def _certificate(cp, level, a, b, c, d, nmeas, ncon, dt, opts, bnd):
+    """(R, S) strictly feasible at ``level`` with R, S ≤ bI, checked on the numbers, or None.
+
+    Maximizes the uniform strictness t ≤ margin·level of the two projected inequalities. The
+    verdict is not the solver's status: the inequalities are re-evaluated at the returned
+    (R, S) and must hold with negative largest eigenvalues, and [[R, I], [I, S]] must be
+    positive semi-definite to 1e-9 of its scale.
+    """
+    n = a.shape[0]
+    m1 = b.shape[1] - ncon
+    p1 = c.shape[0] - nmeas
+    In = np.eye(n)
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    lr, ls = _projected_lmis(cp, R, S, level, a, b[:, :m1], b[:, m1:], c[:p1], c[p1:],
+                             d[:p1, :m1], d[:p1, m1:], d[p1:, :m1], dt)
+    cons = [lr << -t * np.eye(lr.shape[0]), ls << -t * np.eye(ls.shape[0]),
+            cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In,
+            t <= opts.margin * level]
+    prob = cp.Problem(cp.Maximize(t), cons)
+    try:
+        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}")
+    except SynthesisError as exc:
+        return None, str(exc)
+    if R.value is None or S.value is None:
+        return None, status
+    rv, sv = _sym(R.value), _sym(S.value)
+    worst = max(np.linalg.eigvalsh(_sym(lr.value)).max(), np.linalg.eigvalsh(_sym(ls.value)).max())
+    pc = np.block([[rv, In], [In, sv]])
+    lam = np.linalg.eigvalsh(pc)
+    if not worst < 0:
+        return None, f"{status}, projected inequality max eigenvalue {worst:.3g} >= 0"
+    if lam.min() < -1e-9 * max(1.0, lam.max()):
+        return None, f"{status}, coupling min eigenvalue {lam.min():.3g} < 0"
+    return (rv, sv), f"{status}, margin {-worst:.3g}"
+
+
+def _rebalance(rv, sv, a, b, c, bnd):
+    """Coordinates x = T x̃ in which the certificate is R̃ = S̃ = Σ (diagonal), and a local bound.
+
+    R = T Σ Tᵀ and S = T⁻ᵀ Σ T⁻¹ with Σ² = eig(RS): the singular problem's certificate spreads
+    over many decades (R grows without bound as γ falls to the infimum); in these coordinates
+    the next program of the continuation starts from a well-scaled point. A T with condition
+    number above 1e8 is not applied. The local bound, min(b, 4·max λ(R̃, S̃)), is the one the
+    controller stages use with this certificate: maximizing the coupling margin under the
+    global bound b would push R and S to it, where the interior-point solution loses its
+    relative accuracy.
+    """
+    lr = _psd_factor(rv)
+    ls = _psd_factor(sv)
+    _, sg, vt = np.linalg.svd(ls.T @ lr)
+    t = lr @ vt.T / np.sqrt(np.maximum(sg, 1e-300))[None, :]
+    if sg[-1] <= 0 or not np.all(np.isfinite(t)) or np.linalg.cond(t) > 1e8:
+        local = 4.0 * max(np.linalg.eigvalsh(rv).max(), np.linalg.eigvalsh(sv).max())
+        return a, b, c, min(bnd, local), np.sqrt(np.maximum(np.diag(rv) * np.diag(sv), 1e-300))
+    ti = np.linalg.inv(t)
+    return ti @ a @ t, ti @ b, c @ t, min(bnd, 4.0 * float(sg.max())), sg
+
+
+def _continuation(cp, a, b, c, d, nmeas, ncon, dt, opts, gamma1, bnd, statuses, path):
+    """Lowest level with a checked certificate, by a γ continuation with re-balancing.
+
+    Starts at 1.01·γ₁ (or, when stage 1 failed, at 1e3 raised ×10 until a certificate is
+    found, up to 1e9). From the lowest certified level γ_c the next trial is q·γ_c, q = 0.3;
+    a trial without certificate sets q ← √q. Every certificate re-balances the coordinates
+    (:func:`_rebalance`) for the next trial. Stops when q > 1 − ``continuation_tol`` or after
+    ``max_programs`` programs. Returns the certified levels, lowest first, with their
+    coordinates (at most three).
+    """
+    level = 1.01 * gamma1 if math.isfinite(gamma1) else 1e3
+    certs = []
+    programs = 0
+    while programs < opts.max_programs:
+        programs += 1
+        cert, why = _certificate(cp, level, a, b, c, d, nmeas, ncon, dt, opts, bnd)
+        path.append((level, why))
+        if cert is not None:
+            a, b, c, local, sigma = _rebalance(*cert, a, b, c, bnd)
+            certs.append((level, (a, b, c), local, sigma))
+            break
+        level *= 10.0
+        if level > 1e9:
+            break
+    if not certs:
+        raise SynthesisError(f"LMI continuation: no certificate at levels up to {path[-1][0]:.6g}; "
+                             f"last: {path[-1][1]}")
+    statuses.append(f"continuation start {certs[0][0]:.6g}")
+    q = 0.3
+    while programs < opts.max_programs and q < 1.0 - opts.continuation_tol:
+        programs += 1
+        level = certs[-1][0] * q
+        cert, why = _certificate(cp, level, a, b, c, d, nmeas, ncon, dt, opts, bnd)
+        path.append((level, why))
+        if cert is None:
+            q = math.sqrt(q)
+            continue
+        a, b, c, local, sigma = _rebalance(*cert, a, b, c, bnd)
+        certs.append((level, (a, b, c), local, sigma))
+    statuses.append(f"continuation {programs} programs, lowest {certs[-1][0]:.6g}")
+    return certs[::-1][:3]
 
 
 def _linearized_lmi(cp, level, a, b1, b2, c1, c2, d11, d12, d21, dt, rv, sv, pc, n, ncon, nmeas, m1, p1):
@@ -325,7 +485,7 @@ def _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, stage: str):
 
 
 def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
-                      nmeas, m1, p1, bnd):
+                      nmeas, m1, p1, bnd, sigma=None):
     """Stages 2a, 2b, 3 at a fixed level: (R, S) most strictly feasible, then with the
     largest coupling margin, then the minimal-norm controller for that fixed (R, S)."""
     statuses = []
@@ -333,10 +493,12 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
     # [[R, alpha I], [alpha I, S]] >= 0 (then eig(S R) >= alpha^2, so I - S R, inverted in the
     # reconstruction, stays away from singular), with the projected LMIs strict by a margin.
     lr, ls = _projected_lmis(cp, R, S, level, a, b1, b2, c1, c2, d11, d12, d21, dt)
-    # 2a: the largest uniform strictness margin at this level
+    # 2a: the largest uniform strictness margin at this level; with continuation capped at
+    # margin·level as in the certificates (an uncapped margin drives R, S to the bound)
+    cap = opts.margin * level if opts.continuation else level
     eps = cp.Variable()
     cons = [lr << -eps * np.eye(lr.shape[0]), ls << -eps * np.eye(ls.shape[0]),
-            cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In, eps <= level]
+            cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In, eps <= cap]
     prob = cp.Problem(cp.Maximize(eps), cons)
     statuses.append(_solve(prob, opts, f"stage 2a (strictness at gamma = {level:.6g})"))
     ev = 0.5 * float(eps.value)
@@ -353,12 +515,35 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
     rv, sv, av = _sym(R.value), _sym(S.value), float(alpha.value)
 
     # stage 3: controller data in the linearizing variables of Scherer / Gahinet-Chilali with
-    # (R, S) fixed; minimal norm of [[Ah, Bh], [Ch, Dh]] keeps the controller poles bounded.
-    big, th, (ah, bh, ch, dh) = _linearized_lmi(cp, level, a, b1, b2, c1, c2, d11, d12, d21, dt, rv, sv, np.block([[rv, In], [In, sv]]),
+    # (R, S) fixed. The projected margin does not carry over to the full inequality (its
+    # margin depends on the controller): with continuation 3a finds the largest full margin
+    # tau* (at most ev / 2) and 3b the minimal norm of [[Ah, Bh], [Ch, Dh]] keeping tau* / 2
+    # (without continuation tau* / 2 = ev / 2 is asked directly): the bounded controller data
+    # keep the controller poles bounded.
+    big, th, (ah, bh, ch, dh) = _linearized_lmi(cp, level, a, b1, b2, c1, c2, d11, d12, d21, dt,
+                                                rv, sv, np.block([[rv, In], [In, sv]]),
                                                 n, ncon, nmeas, m1, p1)
-    kappa = cp.Variable()
     nb = big.shape[0]
-    cons = [_sym(big) >> 0.5 * ev * np.eye(nb),
+    # diagonal congruence: the rows of the R- and S-blocks scale with diag(R), diag(S), which
+    # span decades in a singular problem; D big D ⪰ τ I is the same condition, better scaled
+    dr = 1.0 / np.sqrt(np.maximum(np.diag(rv), 1e-300))
+    ds = 1.0 / np.sqrt(np.maximum(np.diag(sv), 1e-300))
+    dm = np.concatenate([dr, ds, np.ones(nb - 2 * n)])
+    if opts.continuation:
+        big = cp.multiply(np.outer(dm, dm), big)
+        th = cp.multiply(np.outer(np.concatenate([ds, np.ones(ncon)]),
+                                  np.concatenate([dr, np.ones(nmeas)])), th)
+    tv = 0.5 * ev  # without continuation: the full margin asked is a quarter of the projected one
+    if opts.continuation:
+        tau = cp.Variable()
+        prob = cp.Problem(cp.Maximize(tau), [_sym(big) >> tau * np.eye(nb), tau <= 0.5 * ev])
+        statuses.append(_solve(prob, opts, f"stage 3a (fixed R, S: margin at gamma = {level:.6g})"))
+        tv = 0.5 * float(tau.value)
+        if not tv > 0:
+            raise SynthesisError(f"LMI stage 3a: no controller for the fixed (R, S) at gamma = "
+                                 f"{level:.6g} (margin {2 * tv:.3g})")
+    kappa = cp.Variable()
+    cons = [_sym(big) >> tv * np.eye(nb),
             cp.bmat([[kappa * np.eye(n + ncon), th], [th.T, kappa * np.eye(n + nmeas)]]) >> 0]
     prob = cp.Problem(cp.Minimize(kappa), cons)
     statuses.append(_solve(prob, opts, f"stage 3 (fixed R, S: controller at gamma = {level:.6g})"))
@@ -370,7 +555,7 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
 
 
 def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
-                   nmeas, m1, p1, bnd):
+                   nmeas, m1, p1, bnd, sigma=None):
     """Stage 2 at a fixed level: (controller, coupling margin α, ‖Θ̂‖, statuses)."""
     statuses = []
     # stage 2: at the fixed level, one program in the linearizing variables of Scherer /
@@ -384,7 +569,25 @@ def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, 
                                                 n, ncon, nmeas, m1, p1)
     kappa = cp.Variable()
     nb = big.shape[0]
-    cons = [_sym(big) >> 1e-7 * level * np.eye(nb),
+    floor = 1e-7 * level
+    if opts.continuation:
+        # in the certificate's balanced coordinates (R = S = Σ, passed as the diagonal of the
+        # local bound's reference) the same diagonal congruence as in stage 3; the strictness
+        # is first maximized (capped at margin·level), then half of it kept
+        dm = np.concatenate([1.0 / np.sqrt(sigma), 1.0 / np.sqrt(sigma), np.ones(nb - 2 * n)])
+        big = cp.multiply(np.outer(dm, dm), big)
+        th = cp.multiply(np.outer(np.concatenate([dm[:n], np.ones(ncon)]),
+                                  np.concatenate([dm[:n], np.ones(nmeas)])), th)
+        tau = cp.Variable()
+        prob = cp.Problem(cp.Maximize(tau), [
+            _sym(big) >> tau * np.eye(nb), tau <= opts.margin * level,
+            cp.bmat([[R, alpha * In], [alpha * In, S]]) >> 0, R << bnd * In, S << bnd * In])
+        statuses.append(_solve(prob, opts, f"stage 2a (joint margin at gamma = {level:.6g})"))
+        floor = 0.5 * float(tau.value)
+        if not floor > 0:
+            raise SynthesisError(f"LMI stage 2a (joint): no controller at gamma = {level:.6g} "
+                                 f"(margin {2 * floor:.3g})")
+    cons = [_sym(big) >> floor * np.eye(nb),
             cp.bmat([[R, alpha * In], [alpha * In, S]]) >> 0, R << bnd * In, S << bnd * In,
             cp.bmat([[kappa * np.eye(n + ncon), th], [th.T, kappa * np.eye(n + nmeas)]]) >> 0]
     prob = cp.Problem(cp.Minimize(kappa), cons)

@@ -17,6 +17,8 @@ from functools import lru_cache
 import control
 from piezokit.design import hinf_synthesis
 from piezokit.design.hinf import HinfDesign
+from piezokit.design.hinf_lmi import LmiOptions
+from piezokit.errors import ParameterError
 from piezokit.design.plants import HinfProblem, stm_mimo_problem, stm_siso_problem
 
 #: Paper's values (§IV-C, §V): order and γ.
@@ -70,14 +72,18 @@ def block_diag(systems) -> control.StateSpace:
     return control.ss(out.A, out.B, out.C, out.D)
 
 
-def _synth(prob: HinfProblem) -> HinfDesign:
+def _synth(prob: HinfProblem, synthesis: str = "riccati") -> HinfDesign:
+    if synthesis == "lmi":  # no penalty: the singular problem as printed (docs/design.md)
+        return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, method="lmi",
+                              lmi_options=LmiOptions(continuation=True))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the RegularizationWarning is reported via .regularization
         return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, regularize=True)
 
 
 @lru_cache(maxsize=4)
-def designs(coupling: str = "eq5", frequency_unit: str = "Hz") -> StmDesigns:
+def designs(coupling: str = "eq5", frequency_unit: str = "Hz",
+            synthesis: str = "riccati") -> StmDesigns:
     """Synthesize the SISO x, y, z and MIMO controllers (≈ 3 s; cached per process).
 
     Parameters
@@ -87,9 +93,16 @@ def designs(coupling: str = "eq5", frequency_unit: str = "Hz") -> StmDesigns:
         or the text's high-pass.
     frequency_unit : {"Hz", "rad/s"}
         Reading of Table 1 and the weight bandwidths.
+    synthesis : {"riccati", "lmi"}
+        ``"riccati"`` (default): γ bisection with the control penalty ρ = 1e-3.
+        ``"lmi"``: the LMI route without any penalty (``method="lmi"`` with γ continuation,
+        :mod:`piezokit.design.hinf_lmi`); tens of seconds, and its γ is higher than Riccati's
+        on these problems (docs/design.md, "Seed 000 without the ρ penalty").
     """
-    siso = {a: _synth(stm_siso_problem(a, frequency_unit=frequency_unit)) for a in "xyz"}
-    mimo = _synth(stm_mimo_problem(frequency_unit=frequency_unit, coupling=coupling))
+    if synthesis not in ("riccati", "lmi"):
+        raise ParameterError(f"synthesis: expected 'riccati' or 'lmi', got {synthesis!r}")
+    siso = {a: _synth(stm_siso_problem(a, frequency_unit=frequency_unit), synthesis) for a in "xyz"}
+    mimo = _synth(stm_mimo_problem(frequency_unit=frequency_unit, coupling=coupling), synthesis)
     return StmDesigns(siso=siso, mimo=mimo, coupling=coupling, frequency_unit=frequency_unit)
 
 
