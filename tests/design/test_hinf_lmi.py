@@ -196,7 +196,9 @@ def test_continuation_on_singular_problems(k):
     assert d.lmi.gamma_certified <= 1.01 * d.lmi.gamma_lmi * (1 + 1e-12)
     assert d.gamma <= d.level * (1 + 1e-6)
     assert d.gamma >= np.linalg.norm(np.asarray(P.D)[:2, :2], 2) * (1 - 1e-9)
-    assert d.lmi.gamma_certified <= 1.01 * direct.lmi.gamma_lmi * (1 + 1e-12)
+    # never above the direct route's stage-1 optimum + 1 % (its stage 1 runs in other
+    # coordinates, hence the 1e-4 slack)
+    assert d.lmi.gamma_certified <= 1.01 * direct.lmi.gamma_lmi * (1 + 1e-4)
 
 
 @pytest.mark.slow
