@@ -55,7 +55,7 @@ def main(argv):
             for label, ds in (("Riccati", ric), ("LMI", lmi)):
                 m = S.simulate(sc, duration=short, controllers=ds).metrics
                 print(f"{traj:>10} {case:>4} {label:>8} {m['mae_x_nm']:>9.3f} {m['mae_y_nm']:>9.3f} "
-                      f"{m['sd_z_pA']:>8.2f} {m['in_band']:>7.2f}   {PAPER[(traj, case)]}", flush=True)
+                      f"{m['sd_z_pA']:>8.2f} {100 * m['in_band']:>7.2f}   {PAPER[(traj, case)]}", flush=True)
 
 
 if __name__ == "__main__":

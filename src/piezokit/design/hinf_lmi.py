@@ -38,6 +38,7 @@ recomputed (SLICOT AB13DD). Only that verified norm is ever reported as γ.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 import warnings
@@ -47,6 +48,8 @@ import numpy as np
 
 from piezokit import _validate as V
 from piezokit.errors import ParameterError, SynthesisError
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,7 @@ class LmiOptions:
     solver_time_limit: float = 300.0
     continuation: bool = False
     margin: float = 1e-5
-    continuation_tol: float = 0.01
+    continuation_tol: float = 0.03
     max_programs: int = 30
 
     def __post_init__(self):
@@ -163,7 +166,7 @@ def _sym(e):
     return (e + e.T) / 2
 
 
-def _solve(prob, opts: LmiOptions, stage: str) -> str:
+def _solve(prob, opts: LmiOptions, stage: str, max_iter: int = 400) -> str:
     import cvxpy as cp
 
     tol = opts.solver_tol
@@ -171,11 +174,13 @@ def _solve(prob, opts: LmiOptions, stage: str) -> str:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": status kept
             prob.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
-                       tol_infeas_abs=tol, tol_infeas_rel=tol, max_iter=400,
+                       tol_infeas_abs=tol, tol_infeas_rel=tol, max_iter=max_iter,
                        time_limit=opts.solver_time_limit)
     except cp.error.SolverError as exc:
         raise SynthesisError(f"LMI {stage}: Clarabel failed ({exc})") from exc
     status = str(prob.status)
+    _log.debug("%s: %s (%s iterations, process CPU %.1f s)", stage, status,
+               getattr(prob.solver_stats, "num_iters", None), time.process_time())
     if status not in ("optimal", "optimal_inaccurate"):
         raise SynthesisError(f"LMI {stage}: {status} (Clarabel)")
     return status
@@ -343,7 +348,11 @@ def _certificate(cp, level, a, b, c, d, nmeas, ncon, dt, opts, bnd):
             t <= opts.margin * level]
     prob = cp.Problem(cp.Maximize(t), cons)
     try:
-        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}")
+        # a level without certificate runs the interior point to its iteration limit (400
+        # iterations cost 45 s CPU on the 22-state seed 000 MIMO plant); the certificates of
+        # seed 000 took 17-55 iterations, except x at 1.2235 (> 200: lost at this limit, the
+        # verified controller, built at the next certificate 1.319, is the same)
+        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}", max_iter=200)
     except SynthesisError as exc:
         return None, str(exc)
     if R.value is None or S.value is None:
@@ -542,16 +551,28 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
         if not tv > 0:
             raise SynthesisError(f"LMI stage 3a: no controller for the fixed (R, S) at gamma = "
                                  f"{level:.6g} (margin {2 * tv:.3g})")
+        h3a = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
     kappa = cp.Variable()
     cons = [_sym(big) >> tv * np.eye(nb),
             cp.bmat([[kappa * np.eye(n + ncon), th], [th.T, kappa * np.eye(n + nmeas)]]) >> 0]
     prob = cp.Problem(cp.Minimize(kappa), cons)
-    statuses.append(_solve(prob, opts, f"stage 3 (fixed R, S: controller at gamma = {level:.6g})"))
-    hv = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
+    try:
+        statuses.append(_solve(prob, opts, f"stage 3 (fixed R, S: controller at gamma = {level:.6g})"))
+        hv = [np.asarray(x.value, dtype=float) for x in (ah, bh, ch, dh)]
+    except SynthesisError:
+        if not opts.continuation:
+            raise
+        # 3b is feasible by construction (3a's point satisfies it); when Clarabel declares it
+        # infeasible anyway (seen on seed 000 z), the 3a controller is the candidate: it meets
+        # the full inequality with margin 2·tv, and the verification decides
+        statuses.append("stage 3 failed numerically: stage 3a controller")
+        hv = h3a
+        kappa = None
     if not all(np.all(np.isfinite(x)) for x in hv):
         raise SynthesisError("LMI stage 3: non-finite controller")
     kk = _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, "3")
-    return kk, av, float(kappa.value), statuses
+    knorm = math.nan if kappa is None else float(kappa.value)
+    return kk, av, knorm, statuses
 
 
 def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
