@@ -29,7 +29,8 @@ PAPER = {"x": 0.89, "z": 0.72, "mimo": 0.99}
 
 
 def _problem(name):
-    return stm_mimo_problem() if name == "mimo" else stm_siso_problem(name)
+    # MIMO with the printed eq 5-8 couplings, the reading of cases.stm.designs
+    return stm_mimo_problem(coupling="eq5") if name == "mimo" else stm_siso_problem(name)
 
 
 def _fastest(K) -> float:

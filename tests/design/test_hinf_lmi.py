@@ -215,6 +215,7 @@ def test_continuation_improves_seed000_x():
     assert d.lmi.gamma_certified < 0.5 * d.lmi.gamma_lmi
     assert d.gamma < 0.8 * direct.gamma
     assert d.gamma == pytest.approx(_ref_gamma(prob.P, d.K, prob.nmeas, prob.ncon), rel=1e-3)
+    assert np.max(np.abs(d.K.poles())) <= 1000.0 * np.max(np.abs(prob.P.poles()))
 
 
 def test_continuation_options_are_validated():
@@ -226,3 +227,16 @@ def test_continuation_options_are_validated():
         LmiOptions(margin=0.0)
     with pytest.raises(ParameterError, match="max_programs"):
         LmiOptions(max_programs=0)
+    with pytest.raises(ParameterError, match="pole_factor"):
+        LmiOptions(pole_factor=-1.0)
+
+
+def test_continuation_bounds_the_controller_poles():
+    P = singular_problem(6)
+    d = hinf_synthesis(P, 1, 1, method="lmi", lmi_options=LmiOptions(continuation=True))
+    fastest_plant = max(np.max(np.abs(P.poles())), 1.0)
+    assert np.max(np.abs(d.K.poles())) <= 1000.0 * fastest_plant
+    # a bound no controller can meet is an error naming it, not the least bad controller
+    with pytest.raises(SynthesisError, match="controller pole"):
+        hinf_synthesis(P, 1, 1, method="lmi",
+                       lmi_options=LmiOptions(continuation=True, pole_factor=1e-6))

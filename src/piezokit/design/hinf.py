@@ -513,6 +513,7 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
     As, Bs = As / w0, Bs / w0
     if dt == 0 and not opts.continuation:
         As, Bs, Cs = L.balanced_coordinates(As, Bs, Cs)
+    plant_fastest = max(float(np.max(np.abs(np.linalg.eigvals(a0)))) if a0.size else 0.0, 1.0)
     d22 = Ds[p1:, m1:].copy()
     Dz = Ds.copy()
     Dz[p1:, m1:] = 0.0
@@ -532,6 +533,11 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
             cl = _ss.lft_lower((a0, b0, c0, d0), kb, nmeas, ncon)
         except ParameterError as exc:
             return f"verification failed: {exc}"
+        if opts.continuation and dt == 0 and kb[0].size:
+            fastest = float(np.max(np.abs(np.linalg.eigvals(kb[0]))))
+            if fastest > opts.pole_factor * plant_fastest:
+                return (f"controller pole {fastest:.3g} rad/s above {opts.pole_factor:g} x the "
+                        f"plant's fastest ({plant_fastest:.3g} rad/s)")
         gamma, wpk = _ss.hinf_norm_abcd(*cl, dt)
         if not math.isfinite(gamma):
             return "verified closed loop unstable"

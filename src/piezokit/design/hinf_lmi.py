@@ -82,6 +82,11 @@ class LmiOptions:
         certified one.
     max_programs : int
         Continuation: at most this many certificate programs.
+    pole_factor : float
+        Continuation, continuous time: a controller whose fastest pole exceeds pole_factor ×
+        the plant's fastest pole (|λ|, rad/s) is rejected like one that misses its level (the
+        singular problem's controllers have poles that grow without bound as γ → γ*; this is
+        the bound on them).
     """
 
     bound: float = 1e6
@@ -92,6 +97,7 @@ class LmiOptions:
     margin: float = 1e-5
     continuation_tol: float = 0.03
     max_programs: int = 30
+    pole_factor: float = 1000.0
 
     def __post_init__(self):
         V.positive("bound", self.bound)
@@ -105,6 +111,7 @@ class LmiOptions:
             raise ParameterError(f"continuation_tol: expected a value in (0, 0.5), "
                                  f"got {self.continuation_tol!r}")
         V.integer("max_programs", self.max_programs, minimum=1)
+        V.positive("pole_factor", self.pole_factor)
 
 
 @dataclass(frozen=True)
