@@ -17,6 +17,8 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
+
 from piezokit import scenarios
 from piezokit.cases.stm import designs as D
 from piezokit.cases.stm import scenario as S
@@ -45,8 +47,13 @@ def main(argv):
                                  [(r["design"], r) for r in lmi.summary()]):
         if siso_only and name == "MIMO":
             continue
+        dsg = lmi.mimo if name == "MIMO" else lmi.siso[name[-1]]
+        extra = ""
+        if dsg.lmi is not None:
+            extra = (f", certified {dsg.lmi.gamma_certified:.4f}, fastest pole "
+                     f"{np.max(np.abs(dsg.K.poles())):.3g} rad/s, {dsg.lmi.cpu_seconds:.1f} s CPU")
         print(f"  {name:>7}: paper {a['paper_gamma']:.2f}  Riccati rho=1e-3 {a['gamma']:.4f}  "
-              f"LMI {b['gamma']:.4f} (order {b['order']}, stable {b['stable']})")
+              f"LMI {b['gamma']:.4f} (order {b['order']}, stable {b['stable']}{extra})")
     print(f"{'trajectory':>10} {'case':>4} {'design':>8} {'MAE x nm':>9} {'MAE y nm':>9} "
           f"{'SD pA':>8} {'in 5 %':>7}   paper (MAE x, MAE y, SD)")
     for traj in S.TRAJECTORIES:

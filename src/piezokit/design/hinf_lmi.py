@@ -31,6 +31,13 @@ blocks). The three stages, each one convex program solved by cvxpy with Clarabel
    Θ = [[A_K, B_K], [C_K, D_K]]: **minimize ‖Θ‖₂** subject to it at γ_fix. The minimal-norm
    controller is the one with the slowest poles among those that meet γ_fix.
 
+With ``LmiOptions(continuation=True)`` (singular problems) stage 1 is followed by a γ
+continuation: fixed-level feasibility programs whose (R, S) are re-checked on the numbers, each
+certificate re-balancing the coordinates (R̃ = S̃ = Σ) for the next, lower level; the controller
+stages then run in the coordinates of the lowest certificate, with a local bound, a diagonal
+congruence of the full inequality, and a bound on the controller poles (``pole_factor``). The
+lowest certified level is an upper bound of the singular infimum γ* (docs/design.md).
+
 The controller is then mapped back (D22 loop, control/measurement scaling, frequency scaling)
 and verified by the caller: its closed loop on the plant as given is formed and its H∞ norm
 recomputed (SLICOT AB13DD). Only that verified norm is ever reported as γ.
