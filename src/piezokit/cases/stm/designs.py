@@ -17,6 +17,8 @@ from functools import lru_cache
 import control
 from piezokit.design import hinf_synthesis
 from piezokit.design.hinf import HinfDesign
+from piezokit.design.hinf_lmi import LmiOptions
+from piezokit.errors import ParameterError
 from piezokit.design.plants import HinfProblem, stm_mimo_problem, stm_siso_problem
 
 #: Paper's values (§IV-C, §V): order and γ.
@@ -70,23 +72,29 @@ def block_diag(systems) -> control.StateSpace:
     return control.ss(out.A, out.B, out.C, out.D)
 
 
-def _synth(prob: HinfProblem) -> HinfDesign:
-    """Verified, regularized synthesis of ``prob`` with the BLAS pool pinned to one thread.
+def _synth(prob: HinfProblem, synthesis: str = "riccati") -> HinfDesign:
+    """Verified synthesis of ``prob`` with the BLAS pool pinned to one thread.
 
-    Another number of BLAS threads sums in another order; the γ bisection amplifies the
-    difference (MIMO: γ 1.0789 with one OpenBLAS thread, 1.0831 with two), so a run, a
-    ``reproduce`` and a sweep worker would each get a different controller. With one thread
-    the controllers are the same whatever the machine's thread count (tests/cases/test_stm_model.py).
+    ``synthesis="riccati"``: regularized Riccati (the default); ``"lmi"``: no penalty, the
+    singular problem as printed (docs/design.md). Another number of BLAS threads sums in
+    another order; the γ bisection amplifies the difference (MIMO: γ 1.0789 with one OpenBLAS
+    thread, 1.0831 with two), so a run, a ``reproduce`` and a sweep worker would each get a
+    different controller. With one thread the controllers are the same whatever the machine's
+    thread count (tests/cases/test_stm_model.py).
     """
     from threadpoolctl import threadpool_limits
 
     with warnings.catch_warnings(), threadpool_limits(limits=1):
+        if synthesis == "lmi":
+            return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, method="lmi",
+                                  lmi_options=LmiOptions(continuation=True))
         warnings.simplefilter("ignore")  # the RegularizationWarning is reported via .regularization
         return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, regularize=True)
 
 
 @lru_cache(maxsize=4)
-def designs(coupling: str = "eq5", frequency_unit: str = "Hz") -> StmDesigns:
+def designs(coupling: str = "eq5", frequency_unit: str = "Hz",
+            synthesis: str = "riccati") -> StmDesigns:
     """Synthesize the SISO x, y, z and MIMO controllers (≈ 3 s; cached per process).
 
     Parameters
@@ -96,9 +104,16 @@ def designs(coupling: str = "eq5", frequency_unit: str = "Hz") -> StmDesigns:
         or the text's high-pass.
     frequency_unit : {"Hz", "rad/s"}
         Reading of Table 1 and the weight bandwidths.
+    synthesis : {"riccati", "lmi"}
+        ``"riccati"`` (default): γ bisection with the control penalty ρ = 1e-3.
+        ``"lmi"``: the LMI route without any penalty (``method="lmi"`` with γ continuation,
+        :mod:`piezokit.design.hinf_lmi`); tens of seconds, and its γ is higher than Riccati's
+        on these problems (docs/design.md, "Seed 000 without the ρ penalty").
     """
-    siso = {a: _synth(stm_siso_problem(a, frequency_unit=frequency_unit)) for a in "xyz"}
-    mimo = _synth(stm_mimo_problem(frequency_unit=frequency_unit, coupling=coupling))
+    if synthesis not in ("riccati", "lmi"):
+        raise ParameterError(f"synthesis: expected 'riccati' or 'lmi', got {synthesis!r}")
+    siso = {a: _synth(stm_siso_problem(a, frequency_unit=frequency_unit), synthesis) for a in "xyz"}
+    mimo = _synth(stm_mimo_problem(frequency_unit=frequency_unit, coupling=coupling), synthesis)
     return StmDesigns(siso=siso, mimo=mimo, coupling=coupling, frequency_unit=frequency_unit)
 
 
