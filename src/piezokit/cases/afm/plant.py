@@ -277,3 +277,32 @@ def make_bench(seed: int = 1) -> Bench:
                                     dt=res.dt, wall_time=res.wall_time)
 
     return Bench(open_loop, closed_loop)
+
+
+#: Mean slope of the X hysteresis loop at 5 Hz, ±75 V → ±1.2 µm at the sensor (module docstring), µm/V.
+LINEAR_GAIN = 1.2 / 75.0
+
+
+def linear_axis_model(axis: str = "x") -> control.StateSpace:
+    """Linear small-signal model of one scanner axis, voltage (V) → sensor (µm).
+
+    The mean hysteresis slope :data:`LINEAR_GAIN` (× 1.04 on Y) times the axis dynamics of
+    the virtual scanner: HV amplifier lag (1.2 kHz), first bending mode (850 Hz on X, 820 Hz
+    on Y, ζ = 0.04) and creep (unit DC gain). Hysteresis, cross-coupling, noise and the
+    ±160 V range are left out. This is the model the damping designs of
+    ``bench/damping.py`` are tuned on.
+
+    Parameters
+    ----------
+    axis : {"x", "y"}
+
+    Returns
+    -------
+    control.StateSpace
+        5 states (amplifier 1, mode 2, creep 2).
+    """
+    if axis not in ("x", "y"):
+        raise ParameterError(f"axis: expected 'x' or 'y', got {axis!r}")
+    p = _Params()
+    i = 0 if axis == "x" else 1
+    return LINEAR_GAIN * p.gain[i] * _axis_dynamics(p, p.mode_hz[i])

@@ -1,0 +1,761 @@
+"""Damping and tracking controllers for a lightly damped piezo actuator: integral resonant
+control (IRC), positive position feedback (PPF) and the PI loop they are compared with.
+
+Every controller here maps the measurements [e, y] (tracking error e = r − y, measured
+position y) to the actuator command u; a PI reads e only. A design is judged on the loop it
+really makes (:func:`analyze_tracking`): with ``LoopSpec.sample_time > 0`` the plant is
+ZOH-sampled (the DAC) and the controller discretized by Tustin, as it runs on the board. The
+figures are measured on that loop:
+
+* the −3 dB bandwidth of T(jω) = y/r, the first frequency where |T| < 10^{−3/20} |T(0)|
+  (located on a grid, refined by bisection);
+* the 2 % settling time and overshoot of the unit step of T;
+* gain and phase margins of the loop broken at the plant input,
+  L = (K_e − K_y) G (both loops of a damping + tracking controller at once), which every design
+  must meet (``LoopSpec``), together with a peak of |T| below ``max_peak_db``.
+
+Designs:
+
+* :func:`pi_design`: the PI (k_p, k_i) of the widest bandwidth meeting the spec.
+* :func:`irc_design`: IRC (Aphale, Bhikkaji & Moheimani 2008; Fleming, Aphale & Moheimani,
+  IEEE T-Nano 2010): the feedthrough −d makes the plant's zeros interlace below the
+  resonance, an integral controller −k/s closes the damping loop, a tracking integrator (or
+  PI) the outer loop (:func:`~piezokit.design.structured.irc_controller`). The parameters
+  (d, k, k_t) are searched for the widest bandwidth meeting the spec.
+* :func:`ppf_design`: PPF (Goh & Caughey 1985) tuned to the least damped mode with a tracking
+  integrator (:func:`~piezokit.design.structured.ppf_controller`).
+
+A search whose candidates all miss the spec raises :class:`SynthesisError`; every candidate
+evaluated is kept in the result (``candidates``), so the search is there to be inspected.
+:func:`add_tracking_controller` builds any of these controllers into a
+:class:`piezokit.sim.Diagram` from existing blocks (a ``Sum`` for e, one ``LTI`` block).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from scipy.optimize import minimize
+
+from piezokit import _validate as V
+from piezokit.design import _ss
+from piezokit.design.discretize import discretize
+from piezokit.design.plants import HinfProblem, interconnect_plant
+from piezokit.design.robust import Margins, loop_margins, step_metrics
+from piezokit.design.structured import irc_controller, ppf_controller
+from piezokit.errors import ParameterError, SynthesisError
+
+_DB3 = 10.0 ** (-3.0 / 20.0)
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """What every tracking loop must meet, and how it is evaluated.
+
+    Attributes
+    ----------
+    gain_margin_db : float
+        Minimum gain margin at the plant input, dB.
+    phase_margin_deg : float
+        Minimum phase margin at the plant input, degrees.
+    max_peak_db : float
+        Maximum of |T(jω)|/|T(0)|, dB (a resonant peak does not count as bandwidth).
+    sample_time : float
+        Controller sample period, s (0: continuous loop). With h > 0 the plant is ZOH-sampled
+        and the controller Tustin-discretized.
+    step_duration : float
+        Horizon of the step response, s.
+    band : float
+        Settling band, fraction of the final value (0.02: the 2 % settling time).
+    """
+
+    gain_margin_db: float = 6.0
+    phase_margin_deg: float = 45.0
+    max_peak_db: float = 1.0
+    sample_time: float = 0.0
+    step_duration: float = 0.2
+    band: float = 0.02
+
+    def __post_init__(self) -> None:
+        V.nonnegative("gain_margin_db", self.gain_margin_db)
+        V.in_range("phase_margin_deg", self.phase_margin_deg, 0.0, 90.0)
+        V.nonnegative("max_peak_db", self.max_peak_db)
+        V.nonnegative("sample_time", self.sample_time)
+        V.positive("step_duration", self.step_duration)
+        V.in_range("band", self.band, 1e-6, 0.5)
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """A tracking loop as measured (:func:`analyze_tracking`).
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        The controller as designed ([e, y] → u, or e → u), continuous time.
+    implemented : control.StateSpace
+        The controller as run (Tustin-discretized when sampled; else ``controller``).
+    T : control.StateSpace
+        The closed loop r → y that was measured (discrete when sampled).
+    stable : bool
+        T internally stable (eigenvalues of its state matrix: plant and controller states).
+    bandwidth_hz : float
+        −3 dB bandwidth of T, Hz (NaN when unstable; inf when |T| never drops by 3 dB below
+        the Nyquist frequency or 1e3 × the fastest plant pole).
+    peak_db : float
+        max |T(jω)| / |T(0)|, dB.
+    settling_time : float
+        2 % (``band``) settling time of the unit step, s (NaN when unstable; inf when not
+        settled within ``step_duration``).
+    overshoot : float
+        Step overshoot, % of the final value.
+    margins : Margins
+        Margins of the loop broken at the plant input.
+    meets : bool
+        Stable, margins and peak within the spec.
+    """
+
+    controller: control.StateSpace
+    implemented: control.StateSpace
+    T: control.StateSpace
+    stable: bool
+    bandwidth_hz: float
+    peak_db: float
+    settling_time: float
+    overshoot: float
+    margins: Margins
+    meets: bool
+
+    def summary(self) -> dict:
+        """JSON-ready figures."""
+        return {"stable": self.stable, "bandwidth_hz": self.bandwidth_hz, "peak_db": self.peak_db,
+                "settling_time_s": self.settling_time, "overshoot_pct": self.overshoot,
+                "gain_margin_db": self.margins.gain_margin_db,
+                "phase_margin_deg": self.margins.phase_margin, "meets": self.meets}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One point of a design search.
+
+    Attributes
+    ----------
+    params : dict
+        Controller parameters.
+    bandwidth_hz : float
+        Measured −3 dB bandwidth (NaN if unstable).
+    gain_margin_db, phase_margin_deg, peak_db : float
+        Measured margins at the plant input and peak of |T|.
+    meets : bool
+        Within the spec.
+    """
+
+    params: dict
+    bandwidth_hz: float
+    gain_margin_db: float
+    phase_margin_deg: float
+    peak_db: float
+    meets: bool
+
+
+@dataclass(frozen=True)
+class DampingDesign:
+    """Result of :func:`pi_design`, :func:`irc_design` or :func:`ppf_design`.
+
+    Attributes
+    ----------
+    kind : str
+        ``"pi"``, ``"irc"`` or ``"ppf"``.
+    params : dict
+        The chosen parameters (k_p, k_i; d, k, k_t, k_pt; k, ω_f, ζ_f, k_t).
+    loop : LoopAnalysis
+        The chosen loop, measured.
+    damping_ratio : float
+        Smallest damping ratio of the complex poles of the damping loop alone (IRC/PPF, the
+        tracking loop open), or of the full loop (PI).
+    candidates : tuple of Candidate
+        Every candidate evaluated, in order (grid, then local refinement).
+    spec : LoopSpec
+        The spec every candidate was held to.
+    """
+
+    kind: str
+    params: dict
+    loop: LoopAnalysis
+    damping_ratio: float
+    candidates: tuple
+    spec: LoopSpec
+
+    @property
+    def controller(self) -> control.StateSpace:
+        """The continuous controller ([e, y] → u for IRC/PPF, e → u for PI)."""
+        return self.loop.controller
+
+    def summary(self) -> dict:
+        """JSON-ready figures."""
+        out = {"kind": self.kind, "params": self.params, "damping_ratio": self.damping_ratio,
+               "candidates": len(self.candidates),
+               "candidates_meeting_spec": sum(c.meets for c in self.candidates)}
+        out.update(self.loop.summary())
+        return out
+
+
+# --------------------------------------------------------------------------------------------
+# problem and loop
+
+
+def _siso(G, name: str = "G") -> control.StateSpace:
+    if isinstance(G, control.TransferFunction):
+        G = control.ss(G)
+    if not isinstance(G, control.StateSpace):
+        raise ParameterError(f"{name}: expected a python-control StateSpace or TransferFunction, "
+                             f"got {type(G).__name__}")
+    if G.ninputs != 1 or G.noutputs != 1:
+        raise ParameterError(f"{name}: expected a SISO plant, got {G.noutputs}x{G.ninputs}")
+    if _ss.timebase(G):
+        raise ParameterError(f"{name}: expected a continuous-time plant")
+    return G
+
+
+def tracking_problem(G, w1, w2, w3=None) -> HinfProblem:
+    """Weighted tracking problem whose controller reads [e, y] (damping + tracking structures).
+
+    Inputs ``[r, u]``; outputs ``[z1, z2, (z3), e, y]`` with e = r − G u,
+    z1 = W_1 e, z2 = W_2 u, z3 = W_3 y, so
+
+    .. math:: F_l(P, K) = \\begin{bmatrix} W_1 S_r \\\\ W_2 K S_r \\\\ W_3 T_r \\end{bmatrix}
+
+    with S_r = 1 − T_r and T_r the closed loop r → y of the controller u = K_e e + K_y y.
+    A one-degree-of-freedom controller (K_y = 0) gives the usual S / KS / T problem.
+
+    Parameters
+    ----------
+    G : LTI
+        SISO continuous plant (u → y).
+    w1, w2 : LTI or number
+        Weights on e and u.
+    w3 : LTI or number, optional
+        Weight on y.
+
+    Returns
+    -------
+    HinfProblem
+        nmeas = 2 (e, y), ncon = 1.
+    """
+    g = _siso(G)
+    blocks = [control.ss(g.A, g.B, g.C, g.D, inputs=["u"], outputs=["y"], name="G"),
+              control.summing_junction(["r", "-y"], "e", name="sum_e")]
+    perf = []
+    for w, src, tag in ((w1, "e", "z1"), (w2, "u", "z2"), (w3, "y", "z3")):
+        if w is None:
+            continue
+        ws = control.ss(w) if not isinstance(w, (int, float)) else control.ss([], [], [], [[float(w)]])
+        if ws.ninputs != 1 or ws.noutputs != 1:
+            raise ParameterError(f"w of {tag}: expected a SISO weight")
+        blocks.append(control.ss(ws.A, ws.B, ws.C, ws.D, inputs=[src], outputs=[tag], name=f"W_{tag}"))
+        perf.append(tag)
+    if not perf or "z1" not in perf:
+        raise ParameterError("w1: the tracking weight is required")
+    prob = interconnect_plant(blocks, ["r"], ["u"], perf, ["e", "y"])
+    return HinfProblem(prob.P, 2, 1, "tracking problem, measurements [e, y]",
+                       {k: v for k, v in (("w1", w1), ("w2", w2), ("w3", w3)) if v is not None}, g)
+
+
+def _track_plant(g_abcd):
+    """P: inputs [r, u], outputs [y, e, y] (perf y, measurements e, y)."""
+    a, b, c, d = g_abcd
+    n = a.shape[0]
+    d0 = d[0, 0]
+    return (a, np.hstack([np.zeros((n, 1)), b]), np.vstack([c, -c, c]),
+            np.array([[0.0, d0], [1.0, -d0], [0.0, d0]]))
+
+
+def _two_inputs(k_abcd):
+    ka, kb, kc, kd = k_abcd
+    if kb.shape[1] == 2:
+        return k_abcd
+    if kb.shape[1] != 1 or kc.shape[0] != 1:
+        raise ParameterError("K: expected a controller e → u or [e, y] → u")
+    n = ka.shape[0]
+    return ka, np.hstack([kb, np.zeros((n, 1))]), kc, np.hstack([kd, np.zeros((1, 1))])
+
+
+def _freq_grid(a: np.ndarray, dt: float) -> np.ndarray:
+    ev = np.linalg.eigvals(a) if a.size else np.array([-1.0])
+    if dt:
+        top = math.pi / dt * 0.999
+    else:
+        top = 1e3 * max(float(np.max(np.abs(ev))), 1.0)
+    return np.logspace(0.0, math.log10(top), 1500)
+
+
+def _bandwidth(a, b, c, d, dt) -> tuple[float, float]:
+    w = _freq_grid(a, dt)
+    h = np.abs(_ss.freqresp_abcd(a, b, c, d, w, dt)[:, 0, 0])
+    dc = abs(_dc(a, b, c, d, dt))
+    if dc < 1e-300:
+        return math.nan, math.nan
+    m = h / dc
+    peak = 20.0 * math.log10(max(float(np.max(m)), 1e-300))
+    below = np.nonzero(m < _DB3)[0]
+    if below.size == 0:
+        return math.inf, peak
+    i = int(below[0])
+    if i == 0:
+        return w[0] / (2 * math.pi), peak
+    lo, hi = w[i - 1], w[i]
+
+    def mag(x):
+        return abs(_ss.freqresp_abcd(a, b, c, d, np.array([x]), dt)[0, 0, 0]) / dc - _DB3
+
+    for _ in range(50):
+        mid = math.sqrt(lo * hi)
+        if mag(mid) > 0:
+            lo = mid
+        else:
+            hi = mid
+    return math.sqrt(lo * hi) / (2 * math.pi), peak
+
+
+def _dc(a, b, c, d, dt):
+    n = a.shape[0]
+    if n == 0:
+        return float(d[0, 0])
+    m = (np.eye(n) - a) if dt else -a
+    return float((c @ np.linalg.solve(m, b) + d)[0, 0])
+
+
+def analyze_tracking(G, K, spec: LoopSpec = LoopSpec()) -> LoopAnalysis:
+    """Close ``K`` around the plant ``G`` (u = K_e e + K_y y, e = r − y) and measure the loop.
+
+    Parameters
+    ----------
+    G : LTI
+        SISO continuous plant.
+    K : control.StateSpace
+        Controller e → u or [e, y] → u, continuous time.
+    spec : LoopSpec
+        Margins, peak and sample time (module docstring).
+
+    Returns
+    -------
+    LoopAnalysis
+    """
+    g = _siso(G)
+    if not isinstance(spec, LoopSpec):
+        raise ParameterError(f"spec: expected a LoopSpec, got {type(spec).__name__}")
+    K = control.ss(K) if isinstance(K, control.TransferFunction) else K
+    if not isinstance(K, control.StateSpace) or _ss.timebase(K):
+        raise ParameterError("K: expected a continuous-time python-control StateSpace")
+    h = spec.sample_time
+    if h:
+        gi, ki = discretize(g, 1.0 / h, "zoh"), discretize(K, 1.0 / h, "tustin")
+    else:
+        gi, ki = g, K
+    dt = _ss.timebase(gi)
+    g_abcd = _ss.abcd(gi, "G")
+    k_abcd = _two_inputs(_ss.abcd(ki, "K"))
+    cl = _ss.lft_lower(_track_plant(g_abcd), k_abcd, 2, 1)
+    T = _ss.make_ss(*cl, dt)
+    stable = _ss.is_stable(cl[0], dt)
+    ka, kb, kc, kd = k_abcd
+    k_in = _ss.make_ss(ka, kb[:, :1] - kb[:, 1:], kc, kd[:, :1] - kd[:, 1:], dt)
+    margins = loop_margins(control.series(gi, k_in))
+    if not stable:
+        return LoopAnalysis(K, ki, T, False, math.nan, math.nan, math.nan, math.nan, margins, False)
+    bw, peak = _bandwidth(*cl, dt)
+    sm = step_metrics(T, t_final=spec.step_duration, band=spec.band, n=20000)
+    ts = sm.settling_time if sm.settling_time < 0.999 * spec.step_duration else math.inf
+    meets = bool(margins.stable and margins.gain_margin_db >= spec.gain_margin_db
+                 and margins.phase_margin >= spec.phase_margin_deg and peak <= spec.max_peak_db
+                 and math.isfinite(bw))
+    return LoopAnalysis(K, ki, T, True, float(bw), float(peak), float(ts), float(sm.overshoot),
+                        margins, meets)
+
+
+# --------------------------------------------------------------------------------------------
+# searches
+
+
+def _candidate(params: dict, la: LoopAnalysis) -> Candidate:
+    return Candidate(dict(params), la.bandwidth_hz, la.margins.gain_margin_db, la.margins.phase_margin,
+                     la.peak_db, la.meets)
+
+
+def _fr(a, b, c, d, w, dt) -> np.ndarray:
+    """SISO frequency response on ``w`` by one batched solve (small systems)."""
+    n = a.shape[0]
+    z = 1j * w if dt == 0 else np.exp(1j * w * dt)
+    if n == 0:
+        return np.full(w.shape, d[0, 0], dtype=complex)
+    m = z[:, None, None] * np.eye(n)[None] - a[None]
+    x = np.linalg.solve(m, np.broadcast_to(b.astype(complex), (w.size, n, 1)))
+    return (c[None] @ x)[:, 0, 0] + d[0, 0]
+
+
+class _Quick:
+    """Grid-based screening of a candidate (the search's fast path).
+
+    Margins and bandwidth from a 1200-point log grid (spacing 0.8 %, well inside the 8 % width
+    of a ζ = 0.04 resonance); the chosen design is re-measured with :func:`analyze_tracking`
+    (refined crossings, the step) and must meet the spec there too.
+    """
+
+    def __init__(self, G, spec: LoopSpec):
+        self.spec = spec
+        g = _siso(G)
+        h = spec.sample_time
+        gi = discretize(g, 1.0 / h, "zoh") if h else g
+        self.dt = _ss.timebase(gi)
+        self.g = _ss.abcd(gi, "G")
+        self.p = _track_plant(self.g)
+        self.w = _freq_grid(self.g[0], self.dt)
+        self.w = np.logspace(0.0, math.log10(self.w[-1]), 1200)
+        self.gw = _fr(*self.g, self.w, self.dt)
+
+    def __call__(self, K):
+        spec = self.spec
+        ki = discretize(K, 1.0 / spec.sample_time, "tustin") if spec.sample_time else K
+        ka, kb, kc, kd = _two_inputs(_ss.abcd(ki, "K"))
+        cl = _ss.lft_lower(self.p, (ka, kb, kc, kd), 2, 1)
+        if not _ss.is_stable(cl[0], self.dt):
+            return None
+        t = np.abs(_fr(*cl, self.w, self.dt))
+        dc = abs(_dc(*cl, self.dt))
+        if dc < 1e-300:
+            return None
+        m = t / dc
+        below = np.nonzero(m < _DB3)[0]
+        bw = self.w[below[0]] / (2 * math.pi) if below.size else math.inf
+        peak = 20 * math.log10(float(np.max(m)))
+        loop = self.gw * _fr(ka, kb[:, :1] - kb[:, 1:], kc, kd[:, :1] - kd[:, 1:], self.w, self.dt)
+        im = loop.imag
+        gms = []
+        for i in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
+            f = im[i] / (im[i] - im[i + 1])
+            re = loop[i].real + f * (loop[i + 1].real - loop[i].real)
+            if re < 0:
+                gms.append(-20 * math.log10(max(abs(re), 1e-300)))
+        gm = min(gms, key=abs) if gms else math.inf
+        mag = np.abs(loop) - 1.0
+        pm = math.inf
+        for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]:
+            ph = (math.degrees(np.angle(loop[i])) + 180.0) % 360.0
+            ph = ph - 360.0 if ph > 180 else ph
+            pm = min(pm, ph)
+        # screening keeps a small guard band: the refined re-measurement decides
+        meets = (gm >= spec.gain_margin_db + 0.05 and pm >= spec.phase_margin_deg + 0.5
+                 and peak <= spec.max_peak_db - 0.02 and math.isfinite(bw))
+        return bw, peak, gm, pm, meets
+
+
+def _search(G, make, names, grid, log_mask, spec: LoopSpec, refine: int, lower, upper):
+    """Grid over ``grid`` (rows of parameter values), then Nelder-Mead from the best meeting
+    point on −bandwidth with the spec as a barrier; the best screened candidates are then
+    re-measured with :func:`analyze_tracking` until one meets the spec there.
+    Returns (best params, loop, candidates)."""
+    quick = _Quick(G, spec)
+    cands: list[Candidate] = []
+
+    def evaluate(p):
+        params = dict(zip(names, (float(v) for v in p)))
+        try:
+            r = quick(make(params))
+        except (ParameterError, np.linalg.LinAlgError, ValueError):
+            return None
+        if r is None:
+            cands.append(Candidate(params, math.nan, math.nan, math.nan, math.nan, False))
+            return None
+        cands.append(Candidate(params, float(r[0]), float(r[2]), float(r[3]), float(r[1]), bool(r[4])))
+        return r
+
+    for p in grid:
+        evaluate(p)
+
+    def ranked():
+        return sorted((c for c in cands if c.meets), key=lambda c: -c.bandwidth_hz)
+
+    if not ranked():
+        raise SynthesisError(f"no candidate of the {len(cands)} evaluated meets the spec "
+                             f"(GM >= {spec.gain_margin_db} dB, PM >= {spec.phase_margin_deg} deg, "
+                             f"peak <= {spec.max_peak_db} dB, stable)")
+    if refine > 0:
+        lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+        log = np.asarray(log_mask, bool)
+
+        def to_x(p):
+            return np.where(log, np.log(np.maximum(p, 1e-300)), p)
+
+        def to_p(x):
+            return np.clip(np.where(log, np.exp(x), x), lo, hi)
+
+        def f(x):
+            r = evaluate(to_p(x))
+            if r is None or not r[4]:
+                return 0.0
+            return -r[0]
+
+        x0 = to_x(np.array([ranked()[0].params[n] for n in names]))
+        simplex = [x0] + [x0 + np.eye(len(names))[i] * (0.1 if log[i] else 0.1 * max(abs(x0[i]), 1e-3))
+                          for i in range(len(names))]
+        minimize(f, x0, method="Nelder-Mead",
+                 options={"maxfev": refine, "initial_simplex": np.array(simplex), "xatol": 1e-4,
+                          "fatol": 1e-3})
+    for c in ranked()[:60]:
+        la = analyze_tracking(G, make(c.params), spec)
+        if la.meets:
+            return c.params, la, tuple(cands)
+    raise SynthesisError("the best screened candidates miss the spec when re-measured with refined "
+                         "crossings (analyze_tracking)")
+
+
+def _min_damping(a: np.ndarray, dt: float) -> float:
+    ev = np.linalg.eigvals(a)
+    if dt:
+        ev = np.log(ev[np.abs(ev) > 0].astype(complex)) / dt
+    cx = ev[np.abs(ev.imag) > 1e-9 * np.maximum(np.abs(ev), 1.0)]
+    if cx.size == 0:
+        return 1.0
+    return float(np.min(-cx.real / np.abs(cx)))
+
+
+def _dc_gain(g) -> float:
+    return _dc(*_ss.abcd(g), 0.0)
+
+
+def pi_design(G, spec: LoopSpec = LoopSpec(), *, crossover_grid=None, ratio_grid=None,
+              refine: int = 60) -> DampingDesign:
+    """PI C(s) = k_p + k_i/s on e of the widest measured bandwidth meeting ``spec``.
+
+    Search: k_i = ω_i / G(0) over ``crossover_grid`` (ω_i, rad/s: the crossover of the pure
+    integral loop), k_p = ρ k_i over ``ratio_grid`` (ρ, s), then Nelder-Mead on log(k_p), log(k_i).
+
+    Parameters
+    ----------
+    G : LTI
+        SISO continuous plant with G(0) > 0.
+    spec : LoopSpec
+    crossover_grid : array, optional
+        ω_i values, rad/s (default 40 points over 1 … 1e5).
+    ratio_grid : array, optional
+        ρ = k_p/k_i, s (default 0 and 1e-6 … 1e-2).
+    refine : int
+        Evaluations of the local refinement.
+
+    Returns
+    -------
+    DampingDesign
+    """
+    g = _siso(G)
+    g0 = _dc_gain(g)
+    if not g0 > 0:
+        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    wi = np.logspace(0, 5, 40) if crossover_grid is None else np.asarray(crossover_grid, float)
+    rho = np.concatenate([[0.0], np.logspace(-6, -2, 9)]) if ratio_grid is None else np.asarray(ratio_grid, float)
+    s = control.tf("s")
+
+    def make(p):
+        return control.ss(p["kp"] + p["ki"] / s)
+
+    grid = [(r * w / g0, w / g0) for w in wi for r in rho]
+    params, la, cands = _search(g, make, ("kp", "ki"), grid, (False, True), spec, refine,
+                                (0.0, wi.min() / g0 * 1e-3), (rho.max() * wi.max() / g0 * 10, wi.max() / g0 * 10))
+    return DampingDesign("pi", params, la, _min_damping(np.asarray(la.T.A, float), _ss.timebase(la.T)),
+                         cands, spec)
+
+
+def _resonance(g) -> float:
+    ev = np.linalg.eigvals(_ss.abcd(g)[0])
+    cx = ev[ev.imag > 0]
+    if cx.size == 0:
+        raise ParameterError("G: no resonance (no complex pole pair) to damp")
+    z = -cx.real / np.abs(cx)
+    return float(np.abs(cx[int(np.argmin(z))]))
+
+
+def irc_damping_loop(G, feedthrough: float, gain: float) -> control.StateSpace:
+    """The damped plant r_d → y of IRC alone (tracking loop open), continuous time.
+
+    u = −k x, ẋ = r_d − (y − d u) (:func:`~piezokit.design.structured.irc_controller` with
+    k_t = k_pt = 0 and r_d the input).
+
+    Parameters
+    ----------
+    G : LTI
+        SISO plant.
+    feedthrough, gain : float
+        d and k.
+
+    Returns
+    -------
+    control.StateSpace
+    """
+    g = _siso(G)
+    d = V.positive("feedthrough", feedthrough)
+    k = V.positive("gain", gain)
+    a, b, c, dd = _ss.abcd(g)
+    n = a.shape[0]
+    # x' = r_d - C xg - Dg u + d u, u = -k x
+    acl = np.block([[a, -k * b], [-c, np.array([[k * (dd[0, 0] - d)]])]])
+    bcl = np.vstack([np.zeros((n, 1)), [[1.0]]])
+    ccl = np.hstack([c, -k * dd])
+    return _ss.make_ss(acl, bcl, ccl, np.zeros((1, 1)))
+
+
+def irc_design(G, spec: LoopSpec = LoopSpec(), *, feedthrough_ratios=(1.1, 1.3, 1.6, 2.0, 3.0, 5.0),
+               gain_grid=None, tracking_grid=None, refine: int = 120) -> DampingDesign:
+    """IRC + tracking integrator of the widest measured bandwidth meeting ``spec``.
+
+    Search over d = ρ_d G(0) (``feedthrough_ratios`` ρ_d > 1, so the damped plant has the
+    DC gain G(0)/(G(0) − d) < 0 and the zeros of G − d lie below the resonance), k = κ ω_r /
+    (d − G(0)) over ``gain_grid`` (κ: the damping-loop gain in units of the resonance ω_r),
+    and k_t = τ ω_r (d − G(0))/G(0) over ``tracking_grid`` (τ: the tracking crossover in units
+    of ω_r), then Nelder-Mead on log(d, k, k_t).
+
+    Parameters
+    ----------
+    G : LTI
+        SISO continuous plant with G(0) > 0 and a resonance.
+    spec : LoopSpec
+    feedthrough_ratios : sequence of float
+        ρ_d values (> 1).
+    gain_grid, tracking_grid : array, optional
+        κ and τ values (default 12 points over 0.03 … 30 and 0.003 … 3).
+    refine : int
+        Evaluations of the local refinement.
+
+    Returns
+    -------
+    DampingDesign
+        ``params`` d, k, kt, kpt (kpt = 0).
+    """
+    g = _siso(G)
+    g0 = _dc_gain(g)
+    if not g0 > 0:
+        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    ratios = np.asarray(feedthrough_ratios, float)
+    if ratios.size == 0 or np.any(ratios <= 1.0):
+        raise ParameterError(f"feedthrough_ratios: expected values > 1, got {tuple(ratios)}")
+    wr = _resonance(g)
+    kap = np.logspace(-1.5, 1.5, 12) if gain_grid is None else np.asarray(gain_grid, float)
+    tau = np.logspace(-2.5, 0.5, 12) if tracking_grid is None else np.asarray(tracking_grid, float)
+
+    def make(p):
+        return irc_controller(p["d"], p["k"], p["kt"], 0.0, -1.0)
+
+    grid = [(r * g0, kk * wr / ((r - 1) * g0), t * wr * (r - 1)) for r in ratios for kk in kap for t in tau]
+    lo = (1.0001 * g0, 1e-3 * wr / g0, 1e-6 * wr)
+    hi = (1e3 * g0, 1e6 * wr / g0, 1e3 * wr)
+    params, la, cands = _search(g, make, ("d", "k", "kt"), grid, (True, True, True), spec, refine, lo, hi)
+    params = dict(params, kpt=0.0)
+    inner = irc_damping_loop(g, params["d"], params["k"])
+    if spec.sample_time:
+        inner = discretize(inner, 1.0 / spec.sample_time, "zoh")
+    zeta = _min_damping(np.asarray(inner.A, float), _ss.timebase(inner))
+    return DampingDesign("irc", params, la, zeta, cands, spec)
+
+
+def ppf_design(G, spec: LoopSpec = LoopSpec(), *, damping_grid=(0.1, 0.2, 0.3, 0.5, 0.7),
+               gain_grid=None, tracking_grid=None, refine: int = 120) -> DampingDesign:
+    """PPF at the least damped resonance ω_r + tracking integrator, widest measured bandwidth
+    meeting ``spec``.
+
+    Search: ω_f = ω_r, ζ_f over ``damping_grid``, k = κ / G(0) over ``gain_grid`` (κ < 1
+    keeps the damped DC gain G(0)/(1 − κ) finite and positive), k_t = τ ω_r / G(0) over
+    ``tracking_grid``; then Nelder-Mead on (ω_f, ζ_f, k, k_t).
+
+    Parameters
+    ----------
+    G : LTI
+        SISO continuous plant with G(0) > 0 and a resonance.
+    spec : LoopSpec
+    damping_grid : sequence of float
+        ζ_f values.
+    gain_grid, tracking_grid : array, optional
+        κ (default 0.05 … 0.95) and τ (default 0.003 … 1) values.
+    refine : int
+        Evaluations of the local refinement.
+
+    Returns
+    -------
+    DampingDesign
+        ``params`` k, wf, zf, kt.
+    """
+    g = _siso(G)
+    g0 = _dc_gain(g)
+    if not g0 > 0:
+        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    wr = _resonance(g)
+    kap = np.linspace(0.05, 0.95, 10) if gain_grid is None else np.asarray(gain_grid, float)
+    tau = np.logspace(-2.5, 0.0, 10) if tracking_grid is None else np.asarray(tracking_grid, float)
+
+    def make(p):
+        return ppf_controller(p["k"], p["wf"], p["zf"], p["kt"])
+
+    grid = [(kk / g0, wr, z, t * wr / g0) for z in damping_grid for kk in kap for t in tau]
+    lo = (1e-4 / g0, 0.2 * wr, 0.01, 1e-6 * wr / g0)
+    hi = (0.999 / g0, 5.0 * wr, 3.0, 1e2 * wr / g0)
+    params, la, cands = _search(g, make, ("k", "wf", "zf", "kt"), grid, (True, True, True, True), spec,
+                                refine, lo, hi)
+    a, b, c, d = _ss.abcd(g)
+    pk = ppf_controller(params["k"], params["wf"], params["zf"], 0.0)
+    pk = _ss.make_ss(*[np.asarray(m, float) for m in (pk.A[:2, :2], pk.B[:2, 1:], pk.C[:, :2], pk.D[:, 1:])])
+    inner = control.feedback(g, pk, sign=1)
+    if spec.sample_time:
+        inner = discretize(inner, 1.0 / spec.sample_time, "zoh")
+    zeta = _min_damping(np.asarray(inner.A, float), _ss.timebase(inner))
+    return DampingDesign("ppf", params, la, zeta, cands, spec)
+
+
+# --------------------------------------------------------------------------------------------
+# engine blocks
+
+
+def add_tracking_controller(diagram, K, reference, measurement, actuator, name: str, *,
+                            sample_time: float = 0.0):
+    """Add a tracking controller u = K_e (r − y) + K_y y to a simulation diagram.
+
+    Built from existing blocks: a ``Sum`` (e = r − y) and one ``LTI`` block for K (discretized
+    by Tustin at ``sample_time`` when > 0, so it runs as a sampled system holding its output).
+
+    Parameters
+    ----------
+    diagram : piezokit.sim.Diagram, or a bench's LoopWiring
+        Anything with ``add`` and ``connect``.
+    K : control.StateSpace
+        Continuous controller e → u or [e, y] → u.
+    reference, measurement : OutputPort
+        r and y (scalar ports or elements).
+    actuator : InputPort
+        Where u goes.
+    name : str
+        Prefix of the block names (``{name}_e``, ``{name}_K``).
+    sample_time : float
+        Board period, s (0 keeps K continuous).
+
+    Returns
+    -------
+    piezokit.sim.LTI
+        The controller block (its output is u).
+    """
+    from piezokit import sim
+
+    K = control.ss(K) if isinstance(K, control.TransferFunction) else K
+    if not isinstance(K, control.StateSpace) or _ss.timebase(K) or K.noutputs != 1 or K.ninputs not in (1, 2):
+        raise ParameterError("K: expected a continuous StateSpace e → u or [e, y] → u")
+    h = V.nonnegative("sample_time", sample_time)
+    kk = discretize(K, 1.0 / h, "tustin") if h else K
+    err = diagram.add(sim.Sum("+-", f"{name}_e"))
+    blk = diagram.add(sim.LTI(kk, f"{name}_K"))
+    diagram.connect(reference, err.inputs[0])
+    diagram.connect(measurement, err.inputs[1])
+    if K.ninputs == 1:
+        diagram.connect(err.output, blk.input)
+    else:
+        diagram.connect(err.output, blk.input[0])
+        diagram.connect(measurement, blk.input[1])
+    diagram.connect(blk.output, actuator)
+    return blk
