@@ -12,7 +12,8 @@ figures are measured on that loop:
 * the 2 % settling time and overshoot of the unit step of T;
 * gain and phase margins of the loop broken at the plant input,
   L = (K_e − K_y) G (both loops of a damping + tracking controller at once), which every design
-  must meet (``LoopSpec``), together with a peak of |T| below ``max_peak_db``.
+  must meet (``LoopSpec``), together with a peak of |T| below ``max_peak_db`` and a command
+  per unit reference |u/r| below ``max_effort_db`` relative to the static inverse 1/G(0).
 
 Designs:
 
@@ -63,6 +64,10 @@ class LoopSpec:
         Minimum phase margin at the plant input, degrees.
     max_peak_db : float
         Maximum of |T(jω)|/|T(0)|, dB (a resonant peak does not count as bandwidth).
+    max_effort_db : float
+        Maximum of |u/r (jω)| · |G(0)|, dB: the command per unit reference relative to the
+        static inverse 1/G(0) (20 dB: at most 10 × the static command at any frequency), so
+        bandwidth is not bought with unbounded voltage.
     sample_time : float
         Controller sample period, s (0: continuous loop). With h > 0 the plant is ZOH-sampled
         and the controller Tustin-discretized.
@@ -75,6 +80,7 @@ class LoopSpec:
     gain_margin_db: float = 6.0
     phase_margin_deg: float = 45.0
     max_peak_db: float = 1.0
+    max_effort_db: float = 20.0
     sample_time: float = 0.0
     step_duration: float = 0.2
     band: float = 0.02
@@ -83,6 +89,7 @@ class LoopSpec:
         V.nonnegative("gain_margin_db", self.gain_margin_db)
         V.in_range("phase_margin_deg", self.phase_margin_deg, 0.0, 90.0)
         V.nonnegative("max_peak_db", self.max_peak_db)
+        V.real("max_effort_db", self.max_effort_db)
         V.nonnegative("sample_time", self.sample_time)
         V.positive("step_duration", self.step_duration)
         V.in_range("band", self.band, 1e-6, 0.5)
@@ -115,7 +122,9 @@ class LoopAnalysis:
     margins : Margins
         Margins of the loop broken at the plant input.
     meets : bool
-        Stable, margins and peak within the spec.
+        Stable, margins, peak and effort within the spec.
+    effort_db : float
+        max |u/r (jω)| · |G(0)|, dB.
     """
 
     controller: control.StateSpace
@@ -128,10 +137,11 @@ class LoopAnalysis:
     overshoot: float
     margins: Margins
     meets: bool
+    effort_db: float
 
     def summary(self) -> dict:
         """JSON-ready figures."""
-        return {"stable": self.stable, "bandwidth_hz": self.bandwidth_hz, "peak_db": self.peak_db,
+        return {"stable": self.stable, "effort_db": self.effort_db, "bandwidth_hz": self.bandwidth_hz, "peak_db": self.peak_db,
                 "settling_time_s": self.settling_time, "overshoot_pct": self.overshoot,
                 "gain_margin_db": self.margins.gain_margin_db,
                 "phase_margin_deg": self.margins.phase_margin, "meets": self.meets}
@@ -220,11 +230,14 @@ def _siso(G, name: str = "G") -> control.StateSpace:
     return G
 
 
-def tracking_problem(G, w1, w2, w3=None) -> HinfProblem:
+def tracking_problem(G, w1, w2, w3=None, *, noise: float = 0.0, input_weight=None,
+                     input_scale: float = 1.0) -> HinfProblem:
     """Weighted tracking problem whose controller reads [e, y] (damping + tracking structures).
 
-    Inputs ``[r, u]``; outputs ``[z1, z2, (z3), e, y]`` with e = r − G u,
-    z1 = W_1 e, z2 = W_2 u, z3 = W_3 y, so
+    Inputs ``[r, (n), u]``; outputs ``[z1, z2, (z3), e, y_m]`` with y = G u, the measured
+    position y_m = y + ν n (``noise`` ν > 0 adds the sensor-noise input n, which makes D21 of
+    full row rank, as the full-order Riccati synthesis needs), e = r − y_m, z1 = W_1 e,
+    z2 = W_2 u, z3 = W_3 y, so that for ν = 0
 
     .. math:: F_l(P, K) = \\begin{bmatrix} W_1 S_r \\\\ W_2 K S_r \\\\ W_3 T_r \\end{bmatrix}
 
@@ -239,17 +252,33 @@ def tracking_problem(G, w1, w2, w3=None) -> HinfProblem:
         Weights on e and u.
     w3 : LTI or number, optional
         Weight on y.
+    noise : float
+        ν ≥ 0, sensor-noise gain (output units per unit of n).
+    input_weight : LTI or number, optional
+        W_i: adds an input disturbance d at the plant input (G sees u + σ d) and the output
+        z_i = W_i u, so that the d → z_i entry is −σ W_i T_i with T_i the complementary
+        sensitivity at the plant input. It bounds the loop broken at the actuator (both loops
+        of a damping + tracking controller), which the r → z entries do not see.
+    input_scale : float
+        σ > 0 (e.g. 1/G(0) with W_i ∝ G(0), so that r → z_i and d → z_i have one scale).
 
     Returns
     -------
     HinfProblem
-        nmeas = 2 (e, y), ncon = 1.
+        nmeas = 2 (e, y_m), ncon = 1.
     """
     g = _siso(G)
-    blocks = [control.ss(g.A, g.B, g.C, g.D, inputs=["u"], outputs=["y"], name="G"),
-              control.summing_junction(["r", "-y"], "e", name="sum_e")]
+    nu = V.nonnegative("noise", noise)
+    sig = V.positive("input_scale", input_scale)
+    blocks = [control.ss(g.A, g.B, g.C, g.D, inputs=["u_p"], outputs=["y"], name="G"),
+              control.summing_junction(["u", "ds"] if input_weight is not None else ["u"], "u_p",
+                                       name="sum_u"),
+              control.ss([], [], [], [[sig]], inputs=["d"], outputs=["ds"], name="Sd"),
+              control.summing_junction(["y", "nw"], "y_m", name="sum_y"),
+              control.ss([], [], [], [[nu]], inputs=["n"], outputs=["nw"], name="N"),
+              control.summing_junction(["r", "-y_m"], "e", name="sum_e")]
     perf = []
-    for w, src, tag in ((w1, "e", "z1"), (w2, "u", "z2"), (w3, "y", "z3")):
+    for w, src, tag in ((w1, "e", "z1"), (w2, "u", "z2"), (w3, "y", "z3"), (input_weight, "u", "zi")):
         if w is None:
             continue
         ws = control.ss(w) if not isinstance(w, (int, float)) else control.ss([], [], [], [[float(w)]])
@@ -259,18 +288,25 @@ def tracking_problem(G, w1, w2, w3=None) -> HinfProblem:
         perf.append(tag)
     if not perf or "z1" not in perf:
         raise ParameterError("w1: the tracking weight is required")
-    prob = interconnect_plant(blocks, ["r"], ["u"], perf, ["e", "y"])
-    return HinfProblem(prob.P, 2, 1, "tracking problem, measurements [e, y]",
-                       {k: v for k, v in (("w1", w1), ("w2", w2), ("w3", w3)) if v is not None}, g)
+    exo = ["r"] + (["n"] if nu > 0 else []) + (["d"] if input_weight is not None else [])
+    prob = interconnect_plant(blocks, exo, ["u"], perf, ["e", "y_m"])
+    return HinfProblem(prob.P, 2, 1, "tracking problem, measurements [e, y_m]",
+                       {k: v for k, v in (("w1", w1), ("w2", w2), ("w3", w3), ("wi", input_weight))
+                        if v is not None}, g)
 
 
 def _track_plant(g_abcd):
-    """P: inputs [r, u], outputs [y, e, y] (perf y, measurements e, y)."""
+    """P: inputs [r, u], outputs [y, u, e, y] (perf y and u, measurements e, y)."""
     a, b, c, d = g_abcd
     n = a.shape[0]
     d0 = d[0, 0]
-    return (a, np.hstack([np.zeros((n, 1)), b]), np.vstack([c, -c, c]),
-            np.array([[0.0, d0], [1.0, -d0], [0.0, d0]]))
+    return (a, np.hstack([np.zeros((n, 1)), b]), np.vstack([c, np.zeros((1, n)), -c, c]),
+            np.array([[0.0, d0], [0.0, 1.0], [1.0, -d0], [0.0, d0]]))
+
+
+def _rows(cl, i):
+    a, b, c, d = cl
+    return a, b, c[i:i + 1], d[i:i + 1]
 
 
 def _two_inputs(k_abcd):
@@ -320,6 +356,19 @@ def _bandwidth(a, b, c, d, dt) -> tuple[float, float]:
     return math.sqrt(lo * hi) / (2 * math.pi), peak
 
 
+def _effort(clu, g_abcd, dt) -> float:
+    """max |u/r (jω)| · |G(0)| in dB, located on a grid and refined around its maximum."""
+    a, b, c, d = _rows(clu, 1)
+    w = _freq_grid(a, dt)
+    m = np.abs(_ss.freqresp_abcd(a, b, c, d, w, dt)[:, 0, 0])
+    i = int(np.argmax(m))
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+    ww = np.geomspace(lo, hi, 200)
+    mm = np.abs(_ss.freqresp_abcd(a, b, c, d, ww, dt)[:, 0, 0])
+    g0 = abs(_dc(*g_abcd, dt))
+    return 20.0 * math.log10(max(float(max(np.max(mm), m[i])) * g0, 1e-300))
+
+
 def _dc(a, b, c, d, dt):
     n = a.shape[0]
     if n == 0:
@@ -358,22 +407,25 @@ def analyze_tracking(G, K, spec: LoopSpec = LoopSpec()) -> LoopAnalysis:
     dt = _ss.timebase(gi)
     g_abcd = _ss.abcd(gi, "G")
     k_abcd = _two_inputs(_ss.abcd(ki, "K"))
-    cl = _ss.lft_lower(_track_plant(g_abcd), k_abcd, 2, 1)
+    clu = _ss.lft_lower(_track_plant(g_abcd), k_abcd, 2, 1)
+    cl = _rows(clu, 0)
     T = _ss.make_ss(*cl, dt)
     stable = _ss.is_stable(cl[0], dt)
     ka, kb, kc, kd = k_abcd
     k_in = _ss.make_ss(ka, kb[:, :1] - kb[:, 1:], kc, kd[:, :1] - kd[:, 1:], dt)
     margins = loop_margins(control.series(gi, k_in))
     if not stable:
-        return LoopAnalysis(K, ki, T, False, math.nan, math.nan, math.nan, math.nan, margins, False)
+        return LoopAnalysis(K, ki, T, False, math.nan, math.nan, math.nan, math.nan, margins, False,
+                            math.nan)
     bw, peak = _bandwidth(*cl, dt)
+    effort = _effort(clu, g_abcd, dt)
     sm = step_metrics(T, t_final=spec.step_duration, band=spec.band, n=20000)
     ts = sm.settling_time if sm.settling_time < 0.999 * spec.step_duration else math.inf
     meets = bool(margins.stable and margins.gain_margin_db >= spec.gain_margin_db
                  and margins.phase_margin >= spec.phase_margin_deg and peak <= spec.max_peak_db
-                 and math.isfinite(bw))
+                 and effort <= spec.max_effort_db and math.isfinite(bw))
     return LoopAnalysis(K, ki, T, True, float(bw), float(peak), float(ts), float(sm.overshoot),
-                        margins, meets)
+                        margins, meets, float(effort))
 
 
 # --------------------------------------------------------------------------------------------
@@ -420,7 +472,8 @@ class _Quick:
         spec = self.spec
         ki = discretize(K, 1.0 / spec.sample_time, "tustin") if spec.sample_time else K
         ka, kb, kc, kd = _two_inputs(_ss.abcd(ki, "K"))
-        cl = _ss.lft_lower(self.p, (ka, kb, kc, kd), 2, 1)
+        clu = _ss.lft_lower(self.p, (ka, kb, kc, kd), 2, 1)
+        cl = _rows(clu, 0)
         if not _ss.is_stable(cl[0], self.dt):
             return None
         t = np.abs(_fr(*cl, self.w, self.dt))
@@ -431,6 +484,8 @@ class _Quick:
         below = np.nonzero(m < _DB3)[0]
         bw = self.w[below[0]] / (2 * math.pi) if below.size else math.inf
         peak = 20 * math.log10(float(np.max(m)))
+        g0 = abs(_dc(*self.g, self.dt))
+        effort = 20 * math.log10(max(float(np.max(np.abs(_fr(*_rows(clu, 1), self.w, self.dt)))) * g0, 1e-300))
         loop = self.gw * _fr(ka, kb[:, :1] - kb[:, 1:], kc, kd[:, :1] - kd[:, 1:], self.w, self.dt)
         im = loop.imag
         gms = []
@@ -448,7 +503,8 @@ class _Quick:
             pm = min(pm, ph)
         # screening keeps a small guard band: the refined re-measurement decides
         meets = (gm >= spec.gain_margin_db + 0.05 and pm >= spec.phase_margin_deg + 0.5
-                 and peak <= spec.max_peak_db - 0.02 and math.isfinite(bw))
+                 and peak <= spec.max_peak_db - 0.02 and effort <= spec.max_effort_db - 0.02
+                 and math.isfinite(bw))
         return bw, peak, gm, pm, meets
 
 

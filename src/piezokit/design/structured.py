@@ -390,7 +390,9 @@ class _Box:
         """Unconstrained x → θ in the box (a smooth sine map on the scaled interval)."""
         a, b = self._ends()
         t = a + (b - a) * 0.5 * (1.0 + np.sin(x))
-        return np.where(self.log, np.exp(t), t)
+        out = t.copy()
+        out[self.log] = np.exp(t[self.log])
+        return out
 
     def x(self, theta: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`theta` (principal branch)."""
@@ -638,7 +640,7 @@ def _full_order(problem: HinfProblem, options: dict | None):
     kw = {"method": "auto"} if options is None else dict(options)
     try:
         des = hinf_synthesis(problem.P, problem.nmeas, problem.ncon, **kw)
-    except SynthesisError as exc:
+    except (SynthesisError, ParameterError) as exc:
         return None, None, f"full-order synthesis failed: {exc}"
     chk = check_loop(problem.P, des.K, problem.nmeas, problem.ncon)
     if not chk.stable:
