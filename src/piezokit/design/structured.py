@@ -11,7 +11,7 @@ structure K(θ) with θ in a box [θ_lo, θ_hi],
 
 γ(θ) is nonsmooth (a max over frequency of a max singular value, whose peak jumps between
 frequencies), so the search is derivative-free: Nelder-Mead (adaptive simplex, Gao & Han
-2012) on the **exact** norm of every candidate (SLICOT AB13DD, no frequency grid), restarted
+2012) on the **exact** norm of every candidate (SLICOT AB13DD, cross-checked on a frequency grid: :func:`closed_loop_norm`), restarted
 from its own best point until a restart improves γ by less than ``tol`` (a restart rebuilds
 the simplex, the usual cure for the simplex collapsing on a kink). The box is mapped to an
 unconstrained variable, logarithmically for parameters whose box spans more than two decades.
@@ -22,7 +22,7 @@ starts (the structure's initial point, then points drawn uniformly in the mapped
 in the result.
 
 At the end the winning K is closed on the plant as given (:func:`~piezokit.design.verify.check_loop`:
-eigenvalues of the real closed loop, AB13DD norm) and, on request, the full-order controller of
+eigenvalues of the real closed loop; norm by :func:`closed_loop_norm`) and, on request, the full-order controller of
 :func:`~piezokit.design.hinf.hinf_synthesis` is computed on the same problem, so the price of
 the structure, γ_struct / γ_full ≥ 1, is reported beside it.
 """
@@ -444,7 +444,8 @@ class StructuredDesign:
     K : control.StateSpace
         ``structure.to_ss(theta)`` (u = K y, the LFT convention of :class:`HinfProblem`).
     gamma : float
-        Verified ‖F_l(P, K)‖∞ on the problem as given (SLICOT AB13DD).
+        Verified ‖F_l(P, K)‖∞ on the problem as given (:func:`closed_loop_norm`: AB13DD
+        cross-checked on a frequency grid).
     stable : bool
         The real closed loop F_l(P, K) is internally stable (eigenvalues of its A).
     gamma_full : float or None
@@ -458,6 +459,10 @@ class StructuredDesign:
         Best per start, in the order tried.
     evaluations : int
         Norm evaluations over all starts.
+    peak_frequency : float
+        Frequency of the norm's peak, rad/s.
+    gamma_ab13dd : float
+        AB13DD's value alone (below ``gamma`` when the grid check found a higher peak).
     """
 
     structure: Structure
@@ -470,6 +475,8 @@ class StructuredDesign:
     full_order_note: str
     starts: tuple
     evaluations: int
+    peak_frequency: float = math.nan
+    gamma_ab13dd: float = math.nan
 
     @property
     def params(self) -> dict:
@@ -514,12 +521,67 @@ def _objective(p_abcd, nmeas, ncon, st: Structure, box: _Box):
             rho = max(float(np.max(np.abs(ev))), 1e-300)
             return _PENALTY * (1.0 + max(alpha, 0.0) / rho)
         try:
-            g = _ss.hinf_norm_abcd(*cl)[0]
+            g = closed_loop_norm(*cl)[0]
         except Exception:  # SLICOT failure on a nearly unstable loop
             return _PENALTY
         return g if math.isfinite(g) else _PENALTY
 
     return f, count
+
+
+def _sigma_max(a, b, c, d, w: np.ndarray) -> np.ndarray:
+    n = a.shape[0]
+    m = (1j * w)[:, None, None] * np.eye(n)[None] - a[None]
+    h = c[None] @ np.linalg.solve(m, np.broadcast_to(b.astype(complex), (w.size,) + b.shape)) + d[None]
+    return np.linalg.svd(h, compute_uv=False)[:, 0]
+
+
+def closed_loop_norm(a, b, c, d) -> tuple[float, float, float]:
+    """H∞ norm of a stable continuous realization: SLICOT AB13DD, cross-checked on a grid.
+
+    AB13DD can return a local peak: on a PID loop of a lightly damped plant it gave 0.505
+    where σ̄ reaches 0.682 at a nearby frequency (a stored case in the tests). An optimizer
+    drives the parameters into exactly such points, so every value is checked against σ̄ on
+    600 log-spaced frequencies (spanning 10⁻³…10³ × the pole magnitudes) plus the pole
+    frequencies and AB13DD's own peak; if the grid finds more, the grid maximum is refined by
+    golden-section search and returned.
+
+    Returns
+    -------
+    (float, float, float)
+        The norm, its peak frequency (rad/s) and AB13DD's value.
+    """
+    g_ab, w_ab = _ss.hinf_norm_abcd(a, b, c, d)
+    if not math.isfinite(g_ab) or a.shape[0] == 0:
+        return g_ab, w_ab, g_ab
+    ev = np.abs(np.linalg.eigvals(a))
+    ev = ev[ev > 0]
+    lo = max(float(np.min(ev)) * 1e-3, 1e-6) if ev.size else 1e-3
+    hi = float(np.max(ev)) * 1e3 if ev.size else 1e3
+    w = np.concatenate([np.logspace(math.log10(lo), math.log10(hi), 600), ev,
+                        [w_ab] if math.isfinite(w_ab) and w_ab > 0 else []])
+    w = np.sort(w)
+    sv = _sigma_max(a, b, c, d, w)
+    i = int(np.argmax(sv))
+    if sv[i] <= g_ab * (1 + 1e-9):
+        return g_ab, w_ab, g_ab
+    x0, x1 = math.log(w[max(i - 1, 0)]), math.log(w[min(i + 1, w.size - 1)])
+    phi = (math.sqrt(5) - 1) / 2
+    f = lambda x: float(_sigma_max(a, b, c, d, np.array([math.exp(x)]))[0])  # noqa: E731
+    xa, xb = x1 - phi * (x1 - x0), x0 + phi * (x1 - x0)
+    fa, fb = f(xa), f(xb)
+    for _ in range(60):
+        if fa > fb:
+            x1, xb, fb = xb, xa, fa
+            xa = x1 - phi * (x1 - x0)
+            fa = f(xa)
+        else:
+            x0, xa, fa = xa, xb, fb
+            xb = x0 + phi * (x1 - x0)
+            fb = f(xb)
+    best = max(fa, fb, float(sv[i]))
+    wb = math.exp(xa if fa >= fb else xb) if max(fa, fb) >= sv[i] else float(w[i])
+    return best, wb, g_ab
 
 
 def _one_start(f, x0: np.ndarray, max_evaluations: int, tol: float, restarts: int):
@@ -627,11 +689,12 @@ def hinf_structured(problem: HinfProblem, structure: Structure, *, starts: int =
     if not check.stable:
         raise SynthesisError("hinf_structured: the best controller does not stabilize the real "
                              "closed loop (eigenvalues on the boundary)")
+    gamma, peak, g_ab = closed_loop_norm(*_ss.lft_lower(p_abcd, _ss.abcd(K), problem.nmeas, problem.ncon))
     g_full, order, note = None, None, "not computed"
     if full_order:
         g_full, order, note = _full_order(problem, full_order_options)
-    return StructuredDesign(structure, np.asarray(best.theta), K, float(check.gamma), True,
-                            g_full, order, note, tuple(results), int(count[0]))
+    return StructuredDesign(structure, np.asarray(best.theta), K, float(gamma), True,
+                            g_full, order, note, tuple(results), int(count[0]), float(peak), float(g_ab))
 
 
 def _full_order(problem: HinfProblem, options: dict | None):
@@ -645,4 +708,5 @@ def _full_order(problem: HinfProblem, options: dict | None):
     chk = check_loop(problem.P, des.K, problem.nmeas, problem.ncon)
     if not chk.stable:
         return None, None, "full-order controller does not stabilize the real loop"
-    return float(chk.gamma), int(des.order), f"hinf_synthesis ({des.method}{', ' + des.note if des.note else ''})"
+    g = closed_loop_norm(*_ss.lft_lower(_ss.abcd(problem.P), _ss.abcd(des.K), problem.nmeas, problem.ncon))[0]
+    return float(g), int(des.order), f"hinf_synthesis ({des.method}{', ' + des.note if des.note else ''})"
