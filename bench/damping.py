@@ -78,6 +78,7 @@ def main() -> dict:
     t0 = time.process_time()
     pi = D.pi_design(G, spec)
     irc = D.irc_design(G, spec)
+    irc_pi = D.irc_design(G, spec, proportional_grid=(0.0, 0.1, 0.3, 1.0))
     ppf = D.ppf_design(G, spec)
     prob, g0 = weighted_problem(G, h)
     pid_s = S.hinf_structured(prob, S.PIDFilter(lower=(0.0, 1.0, 0.0, 1e-6), upper=(50.0, 1e6, 0.1, 1e-2),
@@ -93,6 +94,7 @@ def main() -> dict:
     rows = [("PI (search)", pi.loop, pi.params, None),
             ("PID+filter (hinf_structured)", pid_loop, pid_s.params, pid_s.gamma),
             ("IRC + integrator (search)", irc.loop, irc.params, None),
+            ("IRC + PI tracking (search)", irc_pi.loop, irc_pi.params, None),
             ("IRC (hinf_structured)", irc_s_loop, irc_s.params, irc_s.gamma),
             ("PPF + integrator (search)", ppf.loop, ppf.params, None)]
     out["loops"] = []

@@ -1,5 +1,6 @@
 """piezokit.design: verified H∞ synthesis, weights, generalized plants, robustness, reduction,
-discretization, PID and input shaping.
+discretization, PID and input shaping; fixed-structure H∞ tuning (``structured``) and damping
+controllers (IRC, PPF; ``damping``).
 
 The main entry point is :func:`hinf_synthesis`; seed problems are built by
 :mod:`piezokit.design.plants` (``stm_siso_problem``, ``stm_mimo_problem``,
@@ -7,6 +8,9 @@ The main entry point is :func:`hinf_synthesis`; seed problems are built by
 """
 
 from piezokit.design._ss import hinf_norm
+from piezokit.design.damping import (Candidate, DampingDesign, LoopAnalysis, LoopSpec,
+                                     add_tracking_controller, analyze_tracking, irc_damping_loop,
+                                     irc_design, pi_design, ppf_design, tracking_problem)
 from piezokit.design.discretize import check_discrete_loop, discretize, discretize_design
 from piezokit.design.hinf import (BisectionStep, HinfDesign, Regularization, RegularizationWarning,
                                   TimeLimitWarning, check_assumptions, hinf_synthesis)
@@ -19,11 +23,19 @@ from piezokit.design.reduction import ReducedDesign, ReductionResult, balanced_r
 from piezokit.design.robust import (Margins, RobustStability, StepMetrics, loop_margins,
                                     multiplicative_uncertainty_weight, robust_stability,
                                     step_metrics, uncertainty_coverage)
+from piezokit.design.structured import (IRC, PPF, ParameterizedSS, PIDFilter, PINotch, StartResult,
+                                        Structure, StructuredDesign, closed_loop_norm, hinf_structured,
+                                        irc_controller, ppf_controller)
 from piezokit.design.shaping import (Shaper, binomial_shaper, residual_vibration, sensitivity_curve,
                                      zv_shaper, zvd_shaper)
 from piezokit.design.weights import error_weight, makeweight, output_weight
 
 __all__ = [
+    "IRC", "PPF", "PIDFilter", "PINotch", "ParameterizedSS", "StartResult", "Structure",
+    "StructuredDesign", "closed_loop_norm", "hinf_structured", "irc_controller", "ppf_controller",
+    "Candidate", "DampingDesign", "LoopAnalysis", "LoopSpec", "add_tracking_controller",
+    "analyze_tracking", "irc_damping_loop", "irc_design", "pi_design", "ppf_design",
+    "tracking_problem",
     "BisectionStep", "HinfDesign", "HinfProblem", "LmiOptions", "LmiReport", "LoopResult", "Margins", "PID", "ReducedDesign",
     "ReductionResult", "Regularization", "RegularizationWarning", "RobustStability", "Shaper",
     "StepMetrics", "TimeLimitWarning", "balanced_reduction", "binomial_shaper", "cantilever_problem",

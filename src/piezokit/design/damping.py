@@ -662,14 +662,17 @@ def irc_damping_loop(G, feedthrough: float, gain: float) -> control.StateSpace:
 
 
 def irc_design(G, spec: LoopSpec = LoopSpec(), *, feedthrough_ratios=(1.1, 1.3, 1.6, 2.0, 3.0, 5.0),
-               gain_grid=None, tracking_grid=None, refine: int = 120) -> DampingDesign:
-    """IRC + tracking integrator of the widest measured bandwidth meeting ``spec``.
+               gain_grid=None, tracking_grid=None, proportional_grid=(0.0,),
+               refine: int = 120) -> DampingDesign:
+    """IRC + tracking integrator (or PI) of the widest measured bandwidth meeting ``spec``.
 
     Search over d = ρ_d G(0) (``feedthrough_ratios`` ρ_d > 1, so the damped plant has the
     DC gain G(0)/(G(0) − d) < 0 and the zeros of G − d lie below the resonance), k = κ ω_r /
     (d − G(0)) over ``gain_grid`` (κ: the damping-loop gain in units of the resonance ω_r),
-    and k_t = τ ω_r (d − G(0))/G(0) over ``tracking_grid`` (τ: the tracking crossover in units
-    of ω_r), then Nelder-Mead on log(d, k, k_t).
+    k_t = τ ω_r (d − G(0))/G(0) over ``tracking_grid`` (τ: the tracking crossover in units
+    of ω_r) and the proportional tracking gain k_pt over ``proportional_grid`` (a PI tracking
+    controller whose zero can cancel the low-frequency pole that IRC induces, Russell, Fleming
+    & Aphale, IFAC 2014), then Nelder-Mead on log(d, k, k_t) and k_pt.
 
     Parameters
     ----------
@@ -680,13 +683,15 @@ def irc_design(G, spec: LoopSpec = LoopSpec(), *, feedthrough_ratios=(1.1, 1.3, 
         ρ_d values (> 1).
     gain_grid, tracking_grid : array, optional
         κ and τ values (default 12 points over 0.03 … 30 and 0.003 … 3).
+    proportional_grid : sequence of float
+        k_pt values (≥ 0; default 0 only: a pure tracking integrator, and k_pt stays 0).
     refine : int
         Evaluations of the local refinement.
 
     Returns
     -------
     DampingDesign
-        ``params`` d, k, kt, kpt (kpt = 0).
+        ``params`` d, k, kt, kpt.
     """
     g = _siso(G)
     g0 = _dc_gain(g)
@@ -699,14 +704,23 @@ def irc_design(G, spec: LoopSpec = LoopSpec(), *, feedthrough_ratios=(1.1, 1.3, 
     kap = np.logspace(-1.5, 1.5, 12) if gain_grid is None else np.asarray(gain_grid, float)
     tau = np.logspace(-2.5, 0.5, 12) if tracking_grid is None else np.asarray(tracking_grid, float)
 
-    def make(p):
-        return irc_controller(p["d"], p["k"], p["kt"], 0.0, -1.0)
+    kps = np.asarray(proportional_grid, float)
+    if kps.size == 0 or np.any(kps < 0):
+        raise ParameterError(f"proportional_grid: expected values >= 0, got {tuple(kps)}")
+    with_p = bool(np.any(kps > 0))
 
-    grid = [(r * g0, kk * wr / ((r - 1) * g0), t * wr * (r - 1)) for r in ratios for kk in kap for t in tau]
-    lo = (1.0001 * g0, 1e-3 * wr / g0, 1e-6 * wr)
-    hi = (1e3 * g0, 1e6 * wr / g0, 1e3 * wr)
-    params, la, cands = _search(g, make, ("d", "k", "kt"), grid, (True, True, True), spec, refine, lo, hi)
-    params = dict(params, kpt=0.0)
+    def make(p):
+        return irc_controller(p["d"], p["k"], p["kt"], p.get("kpt", 0.0), -1.0)
+
+    grid = [(r * g0, kk * wr / ((r - 1) * g0), t * wr * (r - 1)) + ((kp,) if with_p else ())
+            for r in ratios for kk in kap for t in tau for kp in (kps if with_p else (0.0,))]
+    lo = (1.0001 * g0, 1e-3 * wr / g0, 1e-6 * wr) + ((0.0,) if with_p else ())
+    hi = (1e3 * g0, 1e6 * wr / g0, 1e3 * wr) + ((10.0,) if with_p else ())
+    names = ("d", "k", "kt") + (("kpt",) if with_p else ())
+    params, la, cands = _search(g, make, names, grid, (True, True, True, False)[:len(names)], spec,
+                                refine, lo, hi)
+    params = dict(params)
+    params.setdefault("kpt", 0.0)
     inner = irc_damping_loop(g, params["d"], params["k"])
     if spec.sample_time:
         inner = discretize(inner, 1.0 / spec.sample_time, "zoh")
