@@ -135,3 +135,33 @@ def test_norm_cross_check_catches_ab13dd_local_peak():
     dense = float(np.max(S._sigma_max(*cl, grid)))
     assert g >= dense * (1 - 1e-9)
     assert g == pytest.approx(0.68153, rel=1e-4)
+
+
+def test_tracking_problem_reduces_to_mixed_sensitivity_for_one_dof():
+    # K_y = 0 and no noise: F_l of the [e, y] problem equals the S/KS problem's
+    from piezokit.design import _ss
+    g = _plant()
+    w1, w2 = makeweight(100.0, 2 * math.pi * 50.0, 0.5), 0.004
+    ms = mixed_sensitivity(g, w1, w2)
+    tp = tracking_problem(g, w1, w2)
+    st1 = S.PIDFilter()
+    st2 = S.PIDFilter(measurements=2)
+    th = (0.2, 150.0, 1e-4, 1e-4)
+    a = _ss.lft_lower(_ss.abcd(ms.P), _ss.abcd(st1.to_ss(th)), 1, 1)
+    b = _ss.lft_lower(_ss.abcd(tp.P), _ss.abcd(st2.to_ss(th)), 2, 1)
+    w = np.logspace(0, 5, 50)
+    assert np.allclose(_ss.freqresp_abcd(*a, w), _ss.freqresp_abcd(*b, w), rtol=1e-8, atol=1e-12)
+
+
+def test_parameterized_structure_lead_lag():
+    # a generic θ -> StateSpace structure (integrator + lead) tunes and stays in its box
+    def lead(th):
+        ki, z, p = th
+        return control.ss(control.tf([ki, ki * z], [1.0, p, 0.0]))
+
+    st = S.ParameterizedSS(function=lead, names=("ki", "z", "p"), lower=(10.0, 10.0, 1e3),
+                           upper=(1e5, 1e4, 1e6), initial=(100.0, 1e3, 1e4))
+    des = S.hinf_structured(_problem(), st, starts=2, seed=2, max_evaluations=300, full_order=False)
+    assert des.stable and math.isfinite(des.gamma)
+    assert all(lo <= v <= hi for v, lo, hi in zip(des.theta, st.lower, st.upper))
+    assert des.gamma <= des.starts[0].gamma * (1 + 1e-12)
