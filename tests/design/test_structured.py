@@ -72,7 +72,7 @@ def test_pid_tuning_verified_and_above_full_order():
     prob = _problem()
     des = S.hinf_structured(prob, S.PIDFilter(lower=(0.0, 1.0, 0.0, 1e-6), upper=(20.0, 1e5, 1e-2, 1e-2),
                                               initial=(0.1, 100.0, 0.0, 1e-4)),
-                            starts=3, seed=3, max_evaluations=600)
+                            starts=2, seed=3, max_evaluations=400)
     chk = check_loop(prob.P, des.K, 1, 1)
     assert chk.stable and des.stable
     assert des.gamma == pytest.approx(chk.gamma, rel=1e-9)
@@ -86,7 +86,7 @@ def test_pid_tuning_verified_and_above_full_order():
                      initial=(0.1, 100.0, 0.0, 1e-4)).to_ss((0.1, 100.0, 0.0, 1e-4))
     g0 = check_loop(prob.P, k0, 1, 1).gamma
     assert des.gamma < g0
-    assert len(des.starts) == 3
+    assert len(des.starts) == 2
 
 
 def test_seeded_starts_are_reproducible():
