@@ -18,7 +18,8 @@ static inverse 1/G(0).
     tuned by ``hinf_structured`` on the same weighted problem as (b);
 (d) PPF + tracking integrator (``ppf_design``).
 The IRC step is also run in the simulation engine (``add_tracking_controller``) as a check of
-the linear figures.
+the linear figures, and the PI and IRC controllers are closed around the virtual seed 004
+scanner itself (hysteresis, creep, coupling, sensor noise; ``cases.afm.plant.make_bench``).
 
 Usage: ``PYTHONPATH=src python bench/damping.py [--json out.json]``.
 """
@@ -63,6 +64,37 @@ def engine_step(G, K, h: float, duration: float = 0.05):
     ts = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else (
         math.inf if outside.size else 0.0)
     return ts, float(np.max(y) - 1.0) * 100.0
+
+
+def scanner_step(K, h: float, amplitude: float = 0.5, duration: float = 0.04) -> dict:
+    """A step of ``amplitude`` µm (at the sensor) on X of the virtual seed 004 scanner
+    (hysteresis, creep, coupling, 5 nm sensor noise, ±160 V), controller ``K`` on the board.
+
+    Rise time 10–90 % on a 5-sample moving average; error statistics after 10 ms."""
+    from piezokit.cases.afm.plant import make_bench
+
+    bench = make_bench(seed=1)
+    n = int(round(duration / h)) + 2
+    k0 = int(round(0.005 / h))
+    ref = np.zeros((n, 2))
+    ref[k0:, 0] = amplitude
+
+    def attach(w):
+        r = w.add(sim.Source(ref, "ref", width=2, unit="um"))
+        D.add_tracking_controller(w, K, r.output[0], w.sensor[0], w.actuator[0], "cx", sample_time=h)
+        z = w.add(sim.Source(0.0, "zy", unit="V"))
+        w.connect(z.output, w.actuator[1])
+
+    res = bench.run_loop(attach, duration)
+    t, x = np.asarray(res.time)[k0:], np.asarray(res["X"])[k0:]
+    t = t - t[0]
+    xa = np.convolve(x, np.ones(5) / 5, mode="same")
+    i10, i90 = int(np.argmax(xa >= 0.1 * amplitude)), int(np.argmax(xa >= 0.9 * amplitude))
+    late = t > 0.01
+    return {"rise_ms": 1e3 * float(t[i90] - t[i10]),
+            "overshoot_pct": 100.0 * (float(np.max(xa)) / amplitude - 1.0),
+            "rms_error_after_10ms_nm": 1e3 * float(np.sqrt(np.mean((x[late] - amplitude) ** 2))),
+            "mean_error_after_10ms_nm": 1e3 * float(np.mean(x[late] - amplitude))}
 
 
 def main() -> dict:
@@ -115,6 +147,8 @@ def main() -> dict:
     ts_p, os_p = engine_step(G, pi.controller, h)
     out["engine_step"] = {"irc": {"settling_time_s": ts_e, "overshoot_pct": os_e},
                           "pi": {"settling_time_s": ts_p, "overshoot_pct": os_p}}
+    out["scanner_step"] = {"pi": scanner_step(pi.controller, h), "irc": scanner_step(irc.controller, h),
+                           "irc_pi": scanner_step(irc_pi.controller, h)}
     out["cpu_s"] = time.process_time() - t0
     print(f"{'loop':32s} {'BW Hz':>8s} {'xPI':>6s} {'ts ms':>7s} {'OS %':>6s} {'GM dB':>6s} "
           f"{'PM deg':>7s} {'peak dB':>7s} {'u/r dB':>7s} {'gamma':>8s} meets")
@@ -130,6 +164,10 @@ def main() -> dict:
           f"IRC/full = {gm['irc_structured'] / gm['full_order']:.4f}")
     print(f"engine step: IRC ts = {1e3 * ts_e:.2f} ms (OS {os_e:.1f} %), PI ts = {1e3 * ts_p:.2f} ms "
           f"(OS {os_p:.1f} %); cpu {out['cpu_s']:.1f} s")
+    for k, v in out["scanner_step"].items():
+        print(f"virtual scanner, 0.5 um step on X, {k}: rise {v['rise_ms']:.2f} ms, overshoot "
+              f"{v['overshoot_pct']:.1f} %, error after 10 ms: rms {v['rms_error_after_10ms_nm']:.1f} nm, "
+              f"mean {v['mean_error_after_10ms_nm']:.1f} nm")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1, default=float)
