@@ -165,3 +165,32 @@ def test_parameterized_structure_lead_lag():
     assert des.stable and math.isfinite(des.gamma)
     assert all(lo <= v <= hi for v, lo, hi in zip(des.theta, st.lower, st.upper))
     assert des.gamma <= des.starts[0].gamma * (1 + 1e-12)
+
+
+def test_package_norm_is_cross_checked_where_ab13dd_alone_misses_the_peak():
+    # the same stored loop through the function every verified gamma of the package uses
+    from piezokit.design import _ss
+    prob = _problem()
+    k = S.PIDFilter().to_ss((1.4513445242558765, 29290.60242926745, 0.0019108374773735715,
+                             0.00011360050261746895))
+    cl = _ss.lft_lower(_ss.abcd(prob.P), _ss.abcd(k), 1, 1)
+    g_ab = _ss.ab13dd_norm(*cl)[0]
+    g, w = _ss.hinf_norm_abcd(*cl)
+    assert g_ab == pytest.approx(0.505, abs=5e-3)  # AB13DD's local peak (if SLICOT is fixed, drop this line)
+    assert g == pytest.approx(0.68153, rel=1e-4)
+    sv = S._sigma_max(*cl, np.array([w]))[0]
+    assert sv == pytest.approx(g, rel=1e-9)  # the returned peak frequency reaches the returned norm
+
+
+def test_discrete_norm_cross_check_agrees_with_a_dense_grid():
+    from piezokit.design import _ss
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        a = rng.standard_normal((6, 6))
+        a *= 0.97 / max(abs(np.linalg.eigvals(a)))  # stable, spectral radius 0.97
+        b, c, d = rng.standard_normal((6, 2)), rng.standard_normal((2, 6)), rng.standard_normal((2, 2))
+        g, _w = _ss.hinf_norm_abcd(a, b, c, d, 1e-3)
+        w = np.linspace(0, np.pi / 1e-3, 200001)
+        dense = float(np.max(_ss._sigma_max(a, b, c, d, w, 1e-3)))
+        assert g >= dense * (1 - 1e-6)
+        assert g <= dense * (1 + 1e-3)

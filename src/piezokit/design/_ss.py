@@ -122,15 +122,34 @@ def is_stable(a: np.ndarray, dt: float = 0.0, tol: float = 1e-14) -> bool:
 
 
 def hinf_norm_abcd(a, b, c, d, dt: float = 0.0) -> tuple[float, float]:
-    """H∞ norm and peak frequency (rad/s) of a stable realization, by SLICOT AB13DD.
+    """H∞ norm and peak frequency (rad/s) of a stable realization: SLICOT AB13DD, cross-checked.
 
     Returns ``(inf, nan)`` when A is not stable (the H∞ norm is then infinite; AB13DD would
     return the L∞ norm). Zero-state systems return σ̄(D).
+
+    AB13DD can return a local peak: on a PID loop of a lightly damped plant it gave 0.505 where
+    σ̄ reaches 0.682 nearby (``tests/design/test_structured.py``). Every value is therefore
+    checked against σ̄ on a frequency grid (:func:`_grid_peak`: log-spaced over the pole
+    magnitudes ×10⁻³…10³, DC, Nyquist for discrete time, and points around every pole's
+    frequency at a spacing set by its damping); if the grid finds more than AB13DD, the grid's
+    peak, refined by golden-section search, is returned. The returned norm is thus never below
+    a value σ̄ actually reaches.
     """
     if a.shape[0] == 0:
         return (float(np.linalg.norm(d, 2)) if d.size else 0.0), 0.0
     if not is_stable(a, dt):
         return math.inf, math.nan
+    gpeak, fpeak = ab13dd_norm(a, b, c, d, dt)
+    g_grid, w_grid = _grid_peak(a, b, c, d, dt, fpeak)
+    if g_grid > gpeak * (1.0 + 1e-9):
+        return g_grid, w_grid
+    return gpeak, fpeak
+
+
+def ab13dd_norm(a, b, c, d, dt: float = 0.0) -> tuple[float, float]:
+    """SLICOT AB13DD alone (no cross-check): (peak gain, peak frequency in rad/s) of a stable
+    realization with at least one state. Use :func:`hinf_norm_abcd`; this is kept for tests and
+    for reporting what AB13DD said."""
     from slycot import ab13dd
 
     n, m, p = a.shape[0], b.shape[1], c.shape[0]
@@ -139,6 +158,72 @@ def hinf_norm_abcd(a, b, c, d, dt: float = 0.0) -> tuple[float, float]:
     if dt:
         fpeak = fpeak / dt
     return float(gpeak), float(fpeak)
+
+
+def _sigma_max(a, b, c, d, w: np.ndarray, dt: float) -> np.ndarray:
+    """σ̄(G) at the frequencies w (rad/s), batched."""
+    s = 1j * w if dt == 0 else np.exp(1j * w * dt)
+    n = a.shape[0]
+    m = s[:, None, None] * np.eye(n)[None] - a[None]
+    h = c[None] @ np.linalg.solve(m, np.broadcast_to(b.astype(complex), (w.size,) + b.shape)) + d[None]
+    return np.linalg.svd(h, compute_uv=False)[:, 0]
+
+
+def _grid_peak(a, b, c, d, dt: float, w_hint: float) -> tuple[float, float]:
+    """Largest σ̄ on a pole-aware grid, refined by golden-section search around the best point."""
+    lam = np.linalg.eigvals(a)
+    if dt:
+        nyq = math.pi / dt
+        lam = np.log(lam.astype(complex) + 0j) / dt  # equivalent continuous poles
+    mag = np.abs(lam)
+    mag = mag[np.isfinite(mag) & (mag > 0)]
+    lo = float(np.min(mag)) * 1e-3 if mag.size else 1e-3
+    hi = float(np.max(mag)) * 1e3 if mag.size else 1e3
+    if dt:
+        hi = min(hi, nyq)
+        lo = min(lo, hi * 1e-3)
+    pts = [np.logspace(math.log10(lo), math.log10(hi), 240), [0.0]]
+    if dt:
+        pts.append([nyq])
+    for lm in lam:
+        w0 = abs(lm.imag) if abs(lm.imag) > 0 else abs(lm)
+        if not (math.isfinite(w0) and w0 > 0):
+            continue
+        z = min(max(-lm.real / max(abs(lm), 1e-300), 1e-6), 1.0)
+        pts.append(w0 * (1.0 + z * np.array([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0])))
+    if math.isfinite(w_hint) and w_hint > 0:
+        pts.append([w_hint])
+    w = np.concatenate([np.ravel(x) for x in pts])
+    w = np.unique(w[(w >= 0) & np.isfinite(w) & ((w <= nyq) if dt else True)])
+    with np.errstate(all="ignore"):
+        sv = _sigma_max(a, b, c, d, w, dt)
+    sv = np.where(np.isfinite(sv), sv, -np.inf)
+    i = int(np.argmax(sv))
+    best, wbest = float(sv[i]), float(w[i])
+    if w.size < 3:
+        return best, wbest
+    x0, x1 = float(w[max(i - 1, 0)]), float(w[min(i + 1, w.size - 1)])
+    phi = (math.sqrt(5) - 1) / 2
+
+    def f(x):
+        with np.errstate(all="ignore"):
+            v = float(_sigma_max(a, b, c, d, np.array([x]), dt)[0])
+        return v if math.isfinite(v) else -math.inf
+
+    xa, xb = x1 - phi * (x1 - x0), x0 + phi * (x1 - x0)
+    fa, fb = f(xa), f(xb)
+    for _ in range(60):
+        if fa > fb:
+            x1, xb, fb = xb, xa, fa
+            xa = x1 - phi * (x1 - x0)
+            fa = f(xa)
+        else:
+            x0, xa, fa = xa, xb, fb
+            xb = x0 + phi * (x1 - x0)
+            fb = f(xb)
+    if max(fa, fb) > best:
+        best, wbest = (fa, xa) if fa >= fb else (fb, xb)
+    return best, wbest
 
 
 def hinf_norm(sys) -> float:

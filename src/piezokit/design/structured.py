@@ -539,49 +539,20 @@ def _sigma_max(a, b, c, d, w: np.ndarray) -> np.ndarray:
 def closed_loop_norm(a, b, c, d) -> tuple[float, float, float]:
     """H∞ norm of a stable continuous realization: SLICOT AB13DD, cross-checked on a grid.
 
-    AB13DD can return a local peak: on a PID loop of a lightly damped plant it gave 0.505
-    where σ̄ reaches 0.682 at a nearby frequency (a stored case in the tests). An optimizer
-    drives the parameters into exactly such points, so every value is checked against σ̄ on
-    600 log-spaced frequencies (spanning 10⁻³…10³ × the pole magnitudes) plus the pole
-    frequencies and AB13DD's own peak; if the grid finds more, the grid maximum is refined by
-    golden-section search and returned.
+    The cross-check is :func:`piezokit.design._ss.hinf_norm_abcd`'s (used by every verified γ
+    of the package): AB13DD can return a local peak (0.505 where σ̄ reaches 0.682 on a PID loop
+    an optimizer reached, a stored case in the tests), so its value is checked against σ̄ on a
+    pole-aware grid and the refined grid peak returned when larger.
 
     Returns
     -------
     (float, float, float)
         The norm, its peak frequency (rad/s) and AB13DD's value.
     """
-    g_ab, w_ab = _ss.hinf_norm_abcd(a, b, c, d)
-    if not math.isfinite(g_ab) or a.shape[0] == 0:
-        return g_ab, w_ab, g_ab
-    ev = np.abs(np.linalg.eigvals(a))
-    ev = ev[ev > 0]
-    lo = max(float(np.min(ev)) * 1e-3, 1e-6) if ev.size else 1e-3
-    hi = float(np.max(ev)) * 1e3 if ev.size else 1e3
-    w = np.concatenate([np.logspace(math.log10(lo), math.log10(hi), 600), ev,
-                        [w_ab] if math.isfinite(w_ab) and w_ab > 0 else []])
-    w = np.sort(w)
-    sv = _sigma_max(a, b, c, d, w)
-    i = int(np.argmax(sv))
-    if sv[i] <= g_ab * (1 + 1e-9):
-        return g_ab, w_ab, g_ab
-    x0, x1 = math.log(w[max(i - 1, 0)]), math.log(w[min(i + 1, w.size - 1)])
-    phi = (math.sqrt(5) - 1) / 2
-    f = lambda x: float(_sigma_max(a, b, c, d, np.array([math.exp(x)]))[0])  # noqa: E731
-    xa, xb = x1 - phi * (x1 - x0), x0 + phi * (x1 - x0)
-    fa, fb = f(xa), f(xb)
-    for _ in range(60):
-        if fa > fb:
-            x1, xb, fb = xb, xa, fa
-            xa = x1 - phi * (x1 - x0)
-            fa = f(xa)
-        else:
-            x0, xa, fa = xa, xb, fb
-            xb = x0 + phi * (x1 - x0)
-            fb = f(xb)
-    best = max(fa, fb, float(sv[i]))
-    wb = math.exp(xa if fa >= fb else xb) if max(fa, fb) >= sv[i] else float(w[i])
-    return best, wb, g_ab
+    g, w = _ss.hinf_norm_abcd(a, b, c, d)
+    if not math.isfinite(g) or a.shape[0] == 0:
+        return g, w, g
+    return g, w, _ss.ab13dd_norm(a, b, c, d)[0]
 
 
 def _one_start(f, x0: np.ndarray, max_evaluations: int, tol: float, restarts: int):
