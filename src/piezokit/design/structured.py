@@ -530,10 +530,8 @@ def _objective(p_abcd, nmeas, ncon, st: Structure, box: _Box):
 
 
 def _sigma_max(a, b, c, d, w: np.ndarray) -> np.ndarray:
-    n = a.shape[0]
-    m = (1j * w)[:, None, None] * np.eye(n)[None] - a[None]
-    h = c[None] @ np.linalg.solve(m, np.broadcast_to(b.astype(complex), (w.size,) + b.shape)) + d[None]
-    return np.linalg.svd(h, compute_uv=False)[:, 0]
+    """σ̄ of a continuous realization at the frequencies w (rad/s)."""
+    return _ss._sigma_max(a, b, c, d, w, 0.0)
 
 
 def closed_loop_norm(a, b, c, d) -> tuple[float, float, float]:
