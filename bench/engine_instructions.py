@@ -54,6 +54,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=0.02)
     ap.add_argument("--child")
+    ap.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES))
     args = ap.parse_args()
     if args.child:
         _child(args.child, args.duration)
@@ -61,7 +62,7 @@ def main() -> None:
     steps = int(round(args.duration / 1e-6))
     print(f"instructions per step, one run of {args.duration * 1e3:.0f} ms at 1 us (callgrind)")
     with tempfile.TemporaryDirectory() as tmp:
-        for case in CASES:
+        for case in args.cases:
             out = os.path.join(tmp, f"{case}.out")
             subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={out}",
                             sys.executable, __file__, "--child", case, "--duration", str(args.duration)],

@@ -14,6 +14,7 @@ import numpy as np
 from piezokit import _validate as V
 from piezokit.errors import DiagramError, ParameterError, SimulationError
 from piezokit.sim import kinds
+from piezokit.sim.kinds import _linear
 from piezokit.sim.blocks import Packed
 from piezokit.sim.result import SimulationResult, SimulationState, StreamedResult, _Writer
 
@@ -269,7 +270,8 @@ class CompiledDiagram:
             log = np.zeros((n_rows, npr))
         max_in = int(self.in_len.max()) if len(self.in_len) else 0
         max_x = int(self.x_len.max()) if len(self.x_len) else 0
-        scratch_u = np.zeros(2 * max(max_in, 1))
+        # sampled systems' inputs; a linear group's update written block by block (whole blocks)
+        scratch_u = np.zeros(max(2 * max(max_in, 1), max_x + _linear.BLOCK_ROWS))
         scratch_x = np.zeros(max_x + 2 * max(max_in, 1) + 1)  # a linear group's [x; w; δ]
         src_off = np.zeros(len(self.kind), np.int64)
         src_len = np.zeros(len(self.kind), np.int64)

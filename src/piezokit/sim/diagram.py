@@ -28,6 +28,7 @@ from piezokit.sim import kinds
 from piezokit.sim.blocks import (
     LTI, Block, LinearBlock, NonlinearBlock, Packed, SourceBlock,
 )
+from piezokit.sim.kinds import _linear
 from piezokit.sim.ports import InputPort, OutputPort
 
 
@@ -308,8 +309,9 @@ def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-#: Rows per block of the block-sparse layout of a group's update (:func:`_blocks`).
-BLOCK_ROWS = 4
+#: Rows per block of the block-sparse layout of a group's update (:func:`_blocks`), set by the
+#: vector code that multiplies it.
+BLOCK_ROWS = _linear.BLOCK_ROWS
 
 
 def _blocks(cols: np.ndarray) -> tuple[np.ndarray, list[int]]:

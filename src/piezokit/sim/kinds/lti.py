@@ -5,9 +5,10 @@ The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ
 increments of the nf first-order-hold inputs) is one matrix M of n+p rows and n+m+nf columns
 applied to z = [x; u; δ]. The state holds ``[x; y]``, so the output phase
 is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then the
-block-sparse index of the update: nb, ptr (nb + 1), kept columns]; fp holds, per block of 4
-rows, the 4 entries of each kept column (:func:`piezokit.sim.diagram._blocks`): the update
-skips the columns that are exact zeros in all 4 rows (merged groups are mostly
+block-sparse index of the update: nb, ptr (nb + 1), kept columns]; fp holds, per block of
+:data:`~piezokit.sim.kinds._linear.BLOCK_ROWS` rows, the entries of each kept column
+(:func:`piezokit.sim.diagram._blocks`): the update skips the columns that are exact zeros
+in all the block's rows (merged groups are mostly
 block-structured: 36 % nonzeros in the 40-state loop).
 """
 
@@ -143,9 +144,10 @@ def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
 def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance the group's augmented state over the step: [x; y] = M z with z = [x; w; δ],
-    M block-sparse (blocks of 4 rows, per block its nonzero columns, see
-    :func:`piezokit.sim.diagram._blocks`), written out here so that it compiles into the
-    kernel (a helper call passes every array as an exploded struct)."""
+    M block-sparse (blocks of :data:`~piezokit.sim.kinds._linear.BLOCK_ROWS` rows, per block
+    its nonzero columns, see :func:`piezokit.sim.diagram._blocks`), multiplied by the vector
+    code of :func:`~piezokit.sim.kinds._linear.block_product` (an intrinsic: it compiles into
+    the kernel, where a helper call would pass every array as an exploded struct)."""
     n = ip[po]
     if n > 0:
         m = ip[po + 1]
@@ -174,31 +176,7 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
                     x[xp + i] = wj
                 sx[n + m + i] = d
             x[xp + nf] = 1.0
-        e0 = po + 4 + 4 * nf
-        nb = ip[e0]
-        upc = np.uint64(e0 + 2 + nb)
-        ufo = np.uint64(fo)
-        four = np.uint64(4)
-        for blk in range(nb):
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            a3 = 0.0
-            for t in range(np.uint64(ip[e0 + 1 + blk]), np.uint64(ip[e0 + 2 + blk])):
-                v = sx[np.uint64(ip[upc + t])]
-                f = ufo + four * t
-                a0 += fp[f] * v
-                a1 += fp[f + np.uint64(1)] * v
-                a2 += fp[f + np.uint64(2)] * v
-                a3 += fp[f + np.uint64(3)] * v
-            r = xo + 4 * blk
-            x[r] = a0
-            if 4 * blk + 4 <= na:
-                x[r + 1] = a1
-                x[r + 2] = a2
-                x[r + 3] = a3
-            else:
-                if 4 * blk + 1 < na:
-                    x[r + 1] = a1
-                if 4 * blk + 2 < na:
-                    x[r + 2] = a2
+        # [x; y]⁺ = M z, block by block into the scratch vector (whole blocks), then the na rows
+        _la.block_product(fp, fo, ip, po + 4 + 4 * nf, sx, su)
+        for i in range(na):
+            x[xo + i] = su[i]
