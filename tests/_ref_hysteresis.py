@@ -77,3 +77,19 @@ def pi_numpy_loop(r, w, u):
         z = np.maximum(ui - r, np.minimum(ui + r, z))
         out[i] = w @ z
     return out
+
+
+def hysteresis_ratio_ref(u, y, bins=50):
+    """h/H with numpy's digitize and bincount (the formulation the compiled pass replaced)."""
+    du = np.diff(u)
+    um, ym = u[1:], y[1:]
+    edges = np.linspace(u.min(), u.max(), bins + 3)[1:-1]
+    idx = np.digitize(um, edges) - 1
+    ok = (idx >= 0) & (idx < bins)
+    up, dn = ok & (du > 0), ok & (du < 0)
+    cu, cd = np.bincount(idx[up], minlength=bins), np.bincount(idx[dn], minlength=bins)
+    su = np.bincount(idx[up], weights=ym[up], minlength=bins)
+    sd = np.bincount(idx[dn], weights=ym[dn], minlength=bins)
+    both = (cu > 0) & (cd > 0)
+    width = float(np.max(np.abs(sd[both] / cd[both] - su[both] / cu[both]))) if both.any() else 0.0
+    return width / np.ptp(y)

@@ -6,6 +6,7 @@ import numpy as np
 
 from piezokit import _validate as V
 from piezokit.errors import DataError
+from piezokit.hysteresis import _metrics_kernel as _mk
 
 
 def hysteresis_ratio(u, y, bins: int = 50) -> float:
@@ -38,18 +39,11 @@ def hysteresis_ratio(u, y, bins: int = 50) -> float:
         raise DataError("y: output is constant, the hysteresis ratio is undefined")
     if np.ptp(u) == 0.0:
         raise DataError("u: input is constant, the hysteresis ratio is undefined")
-    du = np.diff(u)
-    um, ym = u[1:], y[1:]
     edges = np.linspace(u.min(), u.max(), nb + 3)[1:-1]
-    idx = np.digitize(um, edges) - 1
-    ok = (idx >= 0) & (idx < nb)
+    cu, cd = np.zeros(nb, np.int64), np.zeros(nb, np.int64)
+    su, sd = np.zeros(nb), np.zeros(nb)
+    _mk.branch_bins(u, y, edges, cu, cd, su, sd)  # one compiled pass (np.digitize + bincount)
     width = 0.0
-    up = ok & (du > 0)
-    dn = ok & (du < 0)
-    cu = np.bincount(idx[up], minlength=nb)
-    cd = np.bincount(idx[dn], minlength=nb)
-    su = np.bincount(idx[up], weights=ym[up], minlength=nb)
-    sd = np.bincount(idx[dn], weights=ym[dn], minlength=nb)
     both = (cu > 0) & (cd > 0)
     if both.any():
         width = float(np.max(np.abs(sd[both] / cd[both] - su[both] / cu[both])))
