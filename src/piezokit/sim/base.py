@@ -121,9 +121,15 @@ class SourceBlock(Block):
     interpolated linearly to the next sample, a first-order hold, which is exact for ramps)
     or ``"zoh"`` (a signal that is constant over each step by definition: steps, white noise
     held over dt, arrays of DAC samples).
+
+    ``random`` tells the run whether the source draws from the random stream it is given
+    (``True``, the safe default for a new kind of source); a deterministic source sets it to
+    ``False`` and receives ``rng=None``, which spares the generator's set-up (~50 µs per source
+    and run).
     """
 
     hold = "zoh"
+    random = True
 
     def __init__(self, name: str, width: int, unit: str) -> None:
         super().__init__(name, (), (V.integer("width", width, minimum=1),), unit=unit)
@@ -144,8 +150,9 @@ class SourceBlock(Block):
             Index of the first sample within the run (0 at the run's first step).
         t : ndarray
             Times of the samples (s).
-        rng : numpy.random.Generator
-            The source's own stream, drawn from in order across the chunks of a run.
+        rng : numpy.random.Generator or None
+            The source's own stream, drawn from in order across the chunks of a run (None
+            for a source whose ``random`` is False).
         dt : float
             Plant step (s).
 

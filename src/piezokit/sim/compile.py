@@ -15,6 +15,7 @@ from piezokit import _validate as V
 from piezokit.errors import DiagramError, ParameterError, SimulationError
 from piezokit.sim import kinds
 from piezokit.sim.kinds import _linear
+from piezokit.sim.kinds.source import all_finite
 from piezokit.sim.blocks import Packed
 from piezokit.sim.result import SimulationResult, SimulationState, StreamedResult, _Writer
 
@@ -274,6 +275,7 @@ class CompiledDiagram:
         scratch_u = np.zeros(max(2 * max(max_in, 1), max_x + _linear.BLOCK_ROWS))
         scratch_x = np.zeros(max_x + 2 * max(max_in, 1) + 1)  # a linear group's [x; w; δ]
         src_off = np.zeros(len(self.kind), np.int64)
+        src_buf = self._source_buffer(srcs, nsteps)
         src_len = np.zeros(len(self.kind), np.int64)
         from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)
 
@@ -285,7 +287,7 @@ class CompiledDiagram:
         try:
             while k < k_end:
                 k1 = min(k + CHUNK, k_end)
-                src_data = self._chunk_sources(srcs, k, k1, k_start, src_off, src_len)
+                src_data = self._chunk_sources(srcs, k, k1, k_start, src_off, src_len, src_buf)
                 r = _rows(k, k1, every)
                 out = log[row:row + r] if writer is None else log[:r]
                 status, kf, bf = _kernel.run(
@@ -349,31 +351,41 @@ class CompiledDiagram:
                 blk = Source(overrides[blk.name], blk.name, width=blk.outputs[0].width, unit=blk.unit,
                              hold=blk.hold)
             blk.check_steps(nsteps)
-            out.append((ui, blk, np.random.default_rng([seed, n_src, k_start])))
+            out.append((ui, blk, np.random.default_rng([seed, n_src, k_start]) if blk.random else None))
         return out
 
-    def _chunk_sources(self, srcs, k, k1, k_start, src_off, src_len):
+    def _chunk_sources(self, srcs, k, k1, k_start, src_off, src_len, buf):
         """Samples of every source for steps k..k1 (one row more than the chunk: the next
-        sample, read by linear groups that interpolate a ``linear`` source), flat."""
-        parts = []
+        sample, read by linear groups that interpolate a ``linear`` source), written flat
+        into ``buf`` (allocated once per run by :meth:`_source_buffer`), which is returned."""
         offset = 0
         t = np.arange(k, k1 + 1) * self.dt
+        rows = k1 - k + 1
         for ui, blk, rng in srcs:
+            w = blk.outputs[0].width
             if blk.hold == "linear":
                 data = blk.chunk(k - k_start, t, rng, self.dt)
+                shape = (rows, w)
             else:  # held sources never need the next sample; noise draws exactly one per step
                 data = blk.chunk(k - k_start, t[:-1], rng, self.dt)
-                data = np.vstack([data, data[-1:]])
-            w = blk.outputs[0].width
-            if data.shape != (k1 - k + 1, w):
-                raise ParameterError(f"{blk.name}: samples of shape {data.shape}, expected ({k1 - k + 1}, {w})")
-            if not np.all(np.isfinite(data)):
+                shape = (rows - 1, w)
+            if data.shape != shape:
+                raise ParameterError(f"{blk.name}: samples of shape {data.shape}, expected {shape}")
+            if not all_finite(data):
                 raise ParameterError(f"{blk.name}: samples contain NaN or inf")
-            parts.append(data.ravel())
+            out = buf[offset:offset + rows * w].reshape(rows, w)
+            out[:shape[0]] = data
+            if shape[0] < rows:
+                out[-1] = data[-1]
             src_off[ui] = offset
-            src_len[ui] = data.size
-            offset += data.size
-        return np.concatenate(parts) if parts else np.zeros(1)
+            src_len[ui] = rows * w
+            offset += rows * w
+        return buf
+
+    def _source_buffer(self, srcs, nsteps):
+        """The flat buffer of one chunk of samples of every source (at least one element)."""
+        rows = min(CHUNK, nsteps) + 1
+        return np.zeros(max(1, sum(rows * blk.outputs[0].width for _, blk, _ in srcs)))
 
     def _unit_label(self, ui: int) -> str:
         name = self.unit_names[ui]

@@ -49,6 +49,9 @@ from numba import njit
 
 @@IMPORTS@@
 
+#: The exponent bits of a float64 (all set: ±inf or NaN).
+EXPONENT = 0x7FF0000000000000
+
 
 @njit(cache=True, nogil=True)
 def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out_len,
@@ -62,6 +65,7 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     nu = order.shape[0]
     npr = probe_idx.shape[0]
     nsig = sig.shape[0]
+    sig_bits = sig.view(np.int64)
     row = 0
     # phase counters instead of a modulo per step (an integer division costs ~30 ns)
     phase = np.empty(nu, np.int64)
@@ -75,11 +79,13 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
         for q in range(nu):
             b = order[q]
             kd = kind[b]
-@@OUTPUTS@@        # ---- divergence check, once per step: 0·s is NaN for s = ±inf or NaN, else ±0
-        bad = 0.0
+@@OUTPUTS@@        # ---- divergence check, once per step, on the bits: a signal is ±inf or NaN when all
+        # its exponent bits are set (an integer max, no floating-point dependency chain)
+        top = 0
         for i in range(nsig):
-            bad += 0.0 * sig[i]
-        if bad != bad:
+            e = sig_bits[i] & EXPONENT
+            top = e if e > top else top
+        if top == EXPONENT:
             for q in range(nu):
                 b = order[q]
                 for i in range(out_len[b]):

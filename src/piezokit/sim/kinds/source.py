@@ -15,6 +15,30 @@ from piezokit.sim.base import SourceBlock
 CODE = 1
 NAME = "source"
 
+#: The exponent bits of a float64 (all set: ±inf or NaN).
+_EXPONENT = 0x7FF0000000000000
+
+
+@njit(cache=True)
+def _all_finite(a):
+    bits = a.view(np.int64)
+    top = 0
+    for i in range(bits.shape[0]):
+        e = bits[i] & _EXPONENT
+        top = e if e > top else top
+    return top != _EXPONENT
+
+
+def all_finite(a) -> bool:
+    """True if no element of the float array ``a`` is ±inf or NaN (one compiled pass over the
+    bits, without the temporary boolean array of ``np.isfinite``)."""
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return True
+    if not a.flags.c_contiguous:
+        return bool(np.all(np.isfinite(a)))
+    return bool(_all_finite(a.reshape(-1)))
+
 
 class Source(SourceBlock):
     """Signal given as a constant, samples, a (time, value) table, or a function of time.
@@ -36,6 +60,8 @@ class Source(SourceBlock):
         a smooth signal (a scan line, a sine):
         the loop is then second-order in dt.
     """
+
+    random = False
 
     def __init__(self, values, name: str, *, width: int | None = None, unit: str = "",
                  hold: str | None = None) -> None:
@@ -62,7 +88,7 @@ class Source(SourceBlock):
             w = vv.shape[1]
         else:
             a = np.asarray(values, dtype=float)
-            if not np.all(np.isfinite(a)):
+            if not all_finite(a):
                 raise ParameterError(f"{name}: values contain NaN or inf")
             w = 1 if a.ndim == 0 else (a.shape[0] if a.ndim == 1 and width and width > 1 and a.shape[0] == width
                                        else (1 if a.ndim == 1 else a.shape[1]))
@@ -91,7 +117,7 @@ class Source(SourceBlock):
         a = a.reshape(a.shape[0], -1)[start:start + len(t)]
         if a.shape[0] < len(t):  # the row after the run's last step (never read for a held source)
             a = np.vstack([a, np.repeat(a[-1:], len(t) - a.shape[0], axis=0)])
-        if not np.all(np.isfinite(a)):
+        if not all_finite(a):
             raise ParameterError(f"{self.name}: samples contain NaN or inf")
         return np.ascontiguousarray(a, dtype=float)
 
@@ -117,13 +143,15 @@ class Source(SourceBlock):
                     raise ParameterError(
                         f"{self.name}: {a.shape[0]} samples given, the run needs {n} (one per plant step)")
                 out = a[:n]
-        if not np.all(np.isfinite(out)):
+        if not all_finite(out):
             raise ParameterError(f"{self.name}: samples contain NaN or inf")
         return np.ascontiguousarray(out, dtype=float)
 
 
 class Step(SourceBlock):
     """Step of ``amplitude`` at time ``t0`` (s) on top of ``offset``."""
+
+    random = False
 
     def __init__(self, amplitude: float, name: str, *, t0: float = 0.0, offset: float = 0.0,
                  unit: str = "") -> None:
@@ -138,6 +166,8 @@ class Step(SourceBlock):
 
 class Sine(SourceBlock):
     """``offset + amplitude sin(2π frequency t + phase)``; frequency in Hz, phase in rad."""
+
+    random = False
 
     hold = "linear"
 
