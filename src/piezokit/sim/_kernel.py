@@ -62,24 +62,25 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     row = 0
     # phase counters instead of a modulo per step (an integer division costs ~30 ns)
     phase = np.empty(nu, np.int64)
-    for b in range(nu):
-        phase[b] = k0 % period[b]
+    for q in range(nu):
+        phase[q] = k0 % period[q]
     log_phase = k0 % log_every
     su = scratch_u
     sx = scratch_x
     for k in range(k0, k1):
         # ---- phase 1: outputs in topological order
         for q in range(nu):
-            b = order[q]
+            b = np.uint64(order[q])  # unsigned: no negative-index wrap-around code on b
             kd = kind[b]
             if kd == 2:  # lti
                 so = out_off[b]
                 no = out_len[b]
                 po = ip_off[b]
                 xo = x_off[b]
-                n_lti = ip[po]
-                for i_lti in range(no):
-                    sig[so + i_lti] = x[xo + n_lti + i_lti]
+                ux_lti = _lti.np.uint64(xo + ip[po])
+                us_lti = _lti.np.uint64(so)
+                for i_lti in range(_lti.np.uint64(no)):
+                    sig[us_lti + i_lti] = x[ux_lti + i_lti]
             elif kd == 11:  # lti_view
                 so = out_off[b]
                 no = out_len[b]
@@ -115,9 +116,10 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
             elif kd == 1:  # source
                 so = out_off[b]
                 no = out_len[b]
-                base_source = src_off[b] + (k - k0) * no
-                for i_source in range(no):
-                    sig[so + i_source] = src_data[base_source + i_source]
+                base_source = _source.np.uint64(src_off[b] + (k - k0) * no)
+                us_source = _source.np.uint64(so)
+                for i_source in range(_source.np.uint64(no)):
+                    sig[us_source + i_source] = src_data[base_source + i_source]
             elif kd == 9:  # bouc_wen
                 so = out_off[b]
                 io = in_off[b]
@@ -251,21 +253,21 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
             top = e if e > top else top
         if top == EXPONENT:
             for q in range(nu):
-                b = order[q]
-                for i in range(out_len[b]):
-                    if not math.isfinite(sig[out_off[b] + i]):
-                        return 1, k, b
+                bad = order[q]
+                for i in range(out_len[bad]):
+                    if not math.isfinite(sig[out_off[bad] + i]):
+                        return 1, k, bad
         # ---- logging
         if log_phase == 0:
             for i in range(npr):
-                log[row, i] = sig[probe_idx[i]]
+                log[row, i] = sig[np.uint64(probe_idx[i])]
             row += 1
         log_phase += 1
         if log_phase == log_every:
             log_phase = 0
         # ---- phase 2: state updates at the plant step (only the units that have one)
         for q in range(order_upd.shape[0]):
-            b = order_upd[q]
+            b = np.uint64(order_upd[q])
             kd = kind[b]
             if kd == 2:  # lti
                 no = out_len[b]
@@ -279,10 +281,13 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                     m_lti = ip[po + 1]
                     nf_lti = ip[po + 3]
                     na_lti = n_lti + no
-                    for j_lti in range(n_lti):
-                        sx[j_lti] = x[xo + j_lti]
-                    for j_lti in range(ni):
-                        sx[n_lti + j_lti] = sig[in_idx[io + j_lti]]
+                    ux_lti = _lti.np.uint64(xo)
+                    for j_lti in range(_lti.np.uint64(n_lti)):
+                        sx[j_lti] = x[ux_lti + j_lti]
+                    un_lti = _lti.np.uint64(n_lti)
+                    ui_lti = _lti.np.uint64(io)
+                    for j_lti in range(_lti.np.uint64(ni)):
+                        sx[un_lti + j_lti] = sig[_lti.np.uint64(in_idx[ui_lti + j_lti])]
                     if nf_lti > 0:
                         xp_lti = xo + na_lti
                         started_lti = x[xp_lti + nf_lti] != 0.0
@@ -292,15 +297,22 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                             wj_lti = sx[n_lti + ip[e_lti]]
                             if ip[e_lti + 1] == 2:
                                 sb_lti = ip[e_lti + 2]
-                                d_lti = src_data[src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + 3]] - wj_lti
+                                d_lti = src_data[_lti.np.uint64(src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + 3])] - wj_lti
                             else:
                                 d_lti = wj_lti - x[xp_lti + i_lti] if started_lti else 0.0
                                 x[xp_lti + i_lti] = wj_lti
                             sx[n_lti + m_lti + i_lti] = d_lti
                         x[xp_lti + nf_lti] = 1.0
-                    _lti._la.block_product(fp, fo, ip, po + 4 + 4 * nf_lti, sx, su)
-                    for i_lti in range(na_lti):
-                        x[xo + i_lti] = su[i_lti]
+                    e0_lti = po + 4 + 4 * nf_lti
+                    if ip[e0_lti] == 8:
+                        _lti._la.block_product_8(fp, fo, ip, e0_lti, sx, su)
+                    else:
+                        _lti._la.block_product_16(fp, fo, ip, e0_lti, sx, su)
+                    nb_lti = ip[e0_lti + 1]
+                    slot_lti = _lti.np.uint64(e0_lti + 3 + nb_lti + ip[e0_lti + 2 + nb_lti])
+                    uxo_lti = _lti.np.uint64(xo)
+                    for i_lti in range(_lti.np.uint64(na_lti)):
+                        x[uxo_lti + i_lti] = su[_lti.np.uint64(ip[slot_lti + i_lti])]
             elif kd == 8:  # delay
                 no = out_len[b]
                 io = in_off[b]

@@ -272,7 +272,7 @@ class CompiledDiagram:
         max_in = int(self.in_len.max()) if len(self.in_len) else 0
         max_x = int(self.x_len.max()) if len(self.x_len) else 0
         # sampled systems' inputs; a linear group's update written block by block (whole blocks)
-        scratch_u = np.zeros(max(2 * max(max_in, 1), max_x + _linear.BLOCK_ROWS))
+        scratch_u = np.zeros(max(2 * max(max_in, 1), max_x + max(_linear.BLOCK_ROWS)))
         scratch_x = np.zeros(max_x + 2 * max(max_in, 1) + 1)  # a linear group's [x; w; δ]
         src_off = np.zeros(len(self.kind), np.int64)
         src_buf = self._source_buffer(srcs, nsteps)

@@ -309,31 +309,73 @@ def _block_diag(mats: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-#: Rows per block of the block-sparse layout of a group's update (:func:`_blocks`), set by the
-#: vector code that multiplies it.
-BLOCK_ROWS = _linear.BLOCK_ROWS
+def _group_rows(pattern: np.ndarray, rows: int) -> np.ndarray:
+    """Order of the rows of a sparsity ``pattern`` (na × nc, bool) that groups rows with alike
+    patterns into consecutive blocks of ``rows``: greedily, each block starts from the row
+    with the most nonzeros left and adds the row that widens the block's union of columns
+    least (ties: more nonzeros, then the lower index), so that few columns are kept per block."""
+    na = pattern.shape[0]
+    left = np.ones(na, bool)
+    count = pattern.sum(axis=1)
+    order: list[int] = []
+    while left.any():
+        cand = np.flatnonzero(left)
+        seed = int(cand[np.argmax(count[cand])])
+        left[seed] = False
+        order.append(seed)
+        union = pattern[seed].copy()
+        for _ in range(rows - 1):
+            cand = np.flatnonzero(left)
+            if not len(cand):
+                break
+            width = np.count_nonzero(union | pattern[cand], axis=1)
+            best = int(cand[np.lexsort((cand, -count[cand], width))[0]])
+            left[best] = False
+            order.append(best)
+            union |= pattern[best]
+    return np.array(order, np.int64)
+
+
+def _block_layout(cols: np.ndarray, rows: int):
+    """(values, kept columns per block, slot of each row) for blocks of ``rows`` rows."""
+    na, nc = cols.shape
+    order = _group_rows(cols != 0, rows)
+    nb = -(-na // rows)
+    pad = np.zeros((nb * rows, nc))
+    pad[:na] = cols[order]
+    vals, kept = [], []
+    for blk in range(nb):
+        sub = pad[blk * rows:(blk + 1) * rows]
+        keep = np.flatnonzero(np.any(sub != 0, axis=0))
+        vals.append(np.ascontiguousarray(sub[:, keep].T).ravel())
+        kept.append(keep)
+    slot = np.empty(na, np.int64)
+    slot[order] = np.arange(na)
+    return vals, kept, slot
 
 
 def _blocks(cols: np.ndarray) -> tuple[np.ndarray, list[int]]:
-    """Block-sparse layout of ``cols`` (na rows, nc columns): the rows in blocks of
-    :data:`BLOCK_ROWS` (the last one zero-padded), and per block the columns that hold a
-    nonzero in any of its rows. Returns the values (per block, per kept column, the block's
-    BLOCK_ROWS entries, contiguous) and the index list [nb, ptr (nb + 1 entries, into the
-    kept columns), column of each kept entry]. The skipped products are exact zeros, and
-    each row still sums its columns in ascending order, so the update equals the dense one."""
-    na, nc = cols.shape
-    r = BLOCK_ROWS
-    nb = -(-na // r)
-    pad = np.zeros((nb * r, nc))
-    pad[:na] = cols
-    vals, ptr, idx = [], [0], []
-    for blk in range(nb):
-        sub = pad[blk * r:(blk + 1) * r]
-        keep = np.flatnonzero(np.any(sub != 0, axis=0))
-        vals.append(np.ascontiguousarray(sub[:, keep].T).ravel())
-        idx += [int(c) for c in keep]
-        ptr.append(len(idx))
-    return (np.concatenate(vals) if vals else np.zeros(0)), [nb] + ptr + idx
+    """Block-sparse layout of ``cols`` (na rows, nc columns) for the vector product of
+    :mod:`piezokit.sim.kinds._linear`: the rows grouped by their sparsity patterns
+    (:func:`_group_rows`) into blocks of 8 or 16 (the last one zero-padded), and per block the
+    columns that hold a nonzero in any of its rows. The block size is the one with the lower
+    cost estimate Σ_blocks kept columns × (1 + rows/4) (one broadcast per column, one vector
+    multiply-add per 4 rows). Returns the values (per block, per kept column, the block's
+    rows' entries, contiguous) and the index list [rows, nb, ptr (nb + 1 entries, into the
+    kept columns), column of each kept entry, slot of each row (its position in the blocked
+    product)]. The skipped products are exact zeros, the kept zero products add ±0, and each
+    row still sums its columns in ascending order, so the update equals the dense one."""
+    best = None
+    for rows in _linear.BLOCK_ROWS:
+        vals, kept, slot = _block_layout(cols, rows)
+        cost = sum(len(k) for k in kept) * (1 + rows // 4)
+        if best is None or cost < best[0]:
+            best = (cost, rows, vals, kept, slot)
+    _, rows, vals, kept, slot = best
+    ptr = np.concatenate([[0], np.cumsum([len(k) for k in kept])]).astype(int)
+    idx = [int(c) for k in kept for c in k]
+    return (np.concatenate(vals) if vals else np.zeros(0)), ([rows, len(kept)] + [int(p) for p in ptr] + idx
+                                                             + [int(s) for s in slot])
 
 
 def _merge_linear(members, wires, needed, dt, held=frozenset()):
@@ -419,7 +461,7 @@ def _merge_linear(members, wires, needed, dt, held=frozenset()):
     if nx:
         fp_main, blocks = _blocks(np.hstack([a_aug, b_aug, g_aug]))
     else:  # a static group: its outputs all have feedthrough, or it has none
-        fp_main, blocks = np.zeros(0), [0, 0]
+        fp_main, blocks = np.zeros(0), [_linear.BLOCK_ROWS[0], 0, 0]
     ip = np.array([nx, m, len(plain), nf] + [v for j, mode in foh_in for v in (j, mode, -1, -1)]
                   + blocks, np.int64)
     main = Unit(name=label, members=mnames,

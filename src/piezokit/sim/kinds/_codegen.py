@@ -69,15 +69,15 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     row = 0
     # phase counters instead of a modulo per step (an integer division costs ~30 ns)
     phase = np.empty(nu, np.int64)
-    for b in range(nu):
-        phase[b] = k0 % period[b]
+    for q in range(nu):
+        phase[q] = k0 % period[q]
     log_phase = k0 % log_every
     su = scratch_u
     sx = scratch_x
     for k in range(k0, k1):
         # ---- phase 1: outputs in topological order
         for q in range(nu):
-            b = order[q]
+            b = np.uint64(order[q])  # unsigned: no negative-index wrap-around code on b
             kd = kind[b]
 @@OUTPUTS@@        # ---- divergence check, once per step, on the bits: a signal is ±inf or NaN when all
         # its exponent bits are set (an integer max, no floating-point dependency chain)
@@ -87,21 +87,21 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
             top = e if e > top else top
         if top == EXPONENT:
             for q in range(nu):
-                b = order[q]
-                for i in range(out_len[b]):
-                    if not math.isfinite(sig[out_off[b] + i]):
-                        return 1, k, b
+                bad = order[q]
+                for i in range(out_len[bad]):
+                    if not math.isfinite(sig[out_off[bad] + i]):
+                        return 1, k, bad
         # ---- logging
         if log_phase == 0:
             for i in range(npr):
-                log[row, i] = sig[probe_idx[i]]
+                log[row, i] = sig[np.uint64(probe_idx[i])]
             row += 1
         log_phase += 1
         if log_phase == log_every:
             log_phase = 0
         # ---- phase 2: state updates at the plant step (only the units that have one)
         for q in range(order_upd.shape[0]):
-            b = order_upd[q]
+            b = np.uint64(order_upd[q])
             kd = kind[b]
 @@UPDATES@@    return 0, k1, -1
 '''

@@ -94,10 +94,9 @@ def foh_increments(ip, po, nf, m, na, xo, x, u, src_off, src_data, out_len, row_
 
 
 # --------------------------------------------------------------------------- block product
-#: Rows per block of the block-sparse layout of a linear group's update
-#: (:func:`piezokit.sim.diagram._blocks`): three 4-wide vectors of float64 (AVX2 registers).
-BLOCK_VECTORS = 3
-BLOCK_ROWS = 4 * BLOCK_VECTORS
+#: Rows per block of the block-sparse layout of a linear group's update, one choice per group
+#: (:func:`piezokit.sim.diagram._blocks`): two or four 4-wide vectors of float64 (AVX2).
+BLOCK_ROWS = (8, 16)
 
 _F64 = ir.DoubleType()
 _VEC = ir.VectorType(_F64, 4)
@@ -113,76 +112,63 @@ def _i64(context, builder, ty, value):
     return context.cast(builder, value, ty, types.int64)
 
 
-@intrinsic
-def block_product(typingctx, fp, fo, ip, e0, z, out):
-    """``out[:nb·BLOCK_ROWS] = M z`` for the block-sparse M of one linear group.
+def _block_product(rows: int):
+    """The intrinsic ``block_product_<rows>(fp, fo, ip, e0, z, out)`` for blocks of ``rows`` rows."""
+    nvec = rows // 4
 
-    ``ip[e0:]`` = [nb, ptr (nb + 1), kept columns]; the values of block b are at
-    ``fp[fo + BLOCK_ROWS·t ...]`` for its kept columns t = ptr[b] .. ptr[b+1] − 1, BLOCK_ROWS
-    contiguous entries each (:func:`piezokit.sim.diagram._blocks`). Emitted as LLVM vector
-    code (numba leaves the SLP vectorizer off, so scalar accumulators stay scalar): per kept
-    column one broadcast of z_c and, per 4 rows, one vector multiply and one vector add into
-    a register accumulator. Two blocks run side by side (independent dependency chains).
-    Each row sums its products in ascending column order with a separate multiply and add
-    (no fused multiply-add), exactly as the scalar loop did, so the result has the same bits.
-    """
-    sig = types.void(fp, fo, ip, e0, z, out)
+    def typer(typingctx, fp, fo, ip, e0, z, out):
+        sig = types.void(fp, fo, ip, e0, z, out)
 
-    def codegen(context, builder, signature, args):
-        a = signature.args
-        fptr = _data(context, builder, a[0], args[0])
-        fo_ = _i64(context, builder, a[1], args[1])
-        iptr = _data(context, builder, a[2], args[2])
-        e0_ = _i64(context, builder, a[3], args[3])
-        zptr = _data(context, builder, a[4], args[4])
-        optr = _data(context, builder, a[5], args[5])
-        nb = builder.load(builder.gep(iptr, [e0_]))
-        ptr0 = builder.add(e0_, _I64(1))
-        cols = builder.add(builder.add(e0_, _I64(2)), nb)
-        accs = [[cgutils.alloca_once(builder, _VEC) for _ in range(BLOCK_VECTORS)] for _ in range(2)]
-        undef = ir.Constant(_VEC, ir.Undefined)
-        zeros = ir.Constant(_VEC, [0.0] * 4)
-        bcast = ir.Constant(ir.VectorType(_I32, 4), [0] * 4)
-
-        def column(g, t):
-            c = builder.load(builder.gep(iptr, [builder.add(cols, t)]))
-            zc = builder.insert_element(undef, builder.load(builder.gep(zptr, [c])), _I32(0))
-            zc = builder.shuffle_vector(zc, undef, bcast)
-            base = builder.add(fo_, builder.mul(t, _I64(BLOCK_ROWS)))
-            for v in range(BLOCK_VECTORS):
-                p = builder.bitcast(builder.gep(fptr, [builder.add(base, _I64(4 * v))]), _VEC.as_pointer())
-                prod = builder.fmul(builder.load(p, align=8), zc)
-                builder.store(builder.fadd(builder.load(accs[g][v]), prod), accs[g][v])
-
-        def blocks(b0, count):
-            """Blocks b0 .. b0 + count - 1 (count = 1 or 2), side by side."""
-            t0, t1 = [], []
-            for g in range(count):
-                t0.append(builder.load(builder.gep(iptr, [builder.add(ptr0, builder.add(b0, _I64(g)))])))
-                t1.append(builder.load(builder.gep(iptr, [builder.add(ptr0, builder.add(b0, _I64(g + 1)))])))
-                for v in range(BLOCK_VECTORS):
-                    builder.store(zeros, accs[g][v])
-            n0 = builder.sub(t1[0], t0[0])
-            common = n0
-            if count == 2:
-                n1 = builder.sub(t1[1], t0[1])
-                common = builder.select(builder.icmp_signed("<", n1, n0), n1, n0)
-            with cgutils.for_range(builder, common) as loop:
-                for g in range(count):
-                    column(g, builder.add(t0[g], loop.index))
-            for g in range(count):
-                with cgutils.for_range_slice(builder, builder.add(t0[g], common), t1[g], _I64(1)) as (t, _):
-                    column(g, t)
-            for g in range(count):
-                row = builder.mul(builder.add(b0, _I64(g)), _I64(BLOCK_ROWS))
-                for v in range(BLOCK_VECTORS):
+        def codegen(context, builder, signature, args):
+            a = signature.args
+            fptr = _data(context, builder, a[0], args[0])
+            fo_ = _i64(context, builder, a[1], args[1])
+            iptr = _data(context, builder, a[2], args[2])
+            e0_ = _i64(context, builder, a[3], args[3])
+            zptr = _data(context, builder, a[4], args[4])
+            optr = _data(context, builder, a[5], args[5])
+            nb = builder.load(builder.gep(iptr, [builder.add(e0_, _I64(1))]))
+            ptr0 = builder.add(e0_, _I64(2))
+            cols = builder.add(builder.add(e0_, _I64(3)), nb)
+            accs = [cgutils.alloca_once(builder, _VEC) for _ in range(nvec)]
+            undef = ir.Constant(_VEC, ir.Undefined)
+            zeros = ir.Constant(_VEC, [0.0] * 4)
+            bcast = ir.Constant(ir.VectorType(_I32, 4), [0] * 4)
+            with cgutils.for_range(builder, nb) as block:
+                t0 = builder.load(builder.gep(iptr, [builder.add(ptr0, block.index)]))
+                t1 = builder.load(builder.gep(iptr, [builder.add(ptr0, builder.add(block.index, _I64(1)))]))
+                for v in range(nvec):
+                    builder.store(zeros, accs[v])
+                with cgutils.for_range_slice(builder, t0, t1, _I64(1)) as (t, _):
+                    c = builder.load(builder.gep(iptr, [builder.add(cols, t)]))
+                    zc = builder.insert_element(undef, builder.load(builder.gep(zptr, [c])), _I32(0))
+                    zc = builder.shuffle_vector(zc, undef, bcast)
+                    base = builder.add(fo_, builder.mul(t, _I64(rows)))
+                    for v in range(nvec):
+                        p = builder.bitcast(builder.gep(fptr, [builder.add(base, _I64(4 * v))]), _VEC.as_pointer())
+                        prod = builder.fmul(builder.load(p, align=8), zc)
+                        builder.store(builder.fadd(builder.load(accs[v]), prod), accs[v])
+                row = builder.mul(block.index, _I64(rows))
+                for v in range(nvec):
                     p = builder.bitcast(builder.gep(optr, [builder.add(row, _I64(4 * v))]), _VEC.as_pointer())
-                    builder.store(builder.load(accs[g][v]), p, align=8)
+                    builder.store(builder.load(accs[v]), p, align=8)
+            return context.get_dummy_value()
 
-        with cgutils.for_range(builder, builder.sdiv(nb, _I64(2))) as loop:
-            blocks(builder.mul(loop.index, _I64(2)), 2)
-        with builder.if_then(builder.icmp_signed("!=", builder.srem(nb, _I64(2)), _I64(0))):
-            blocks(builder.sub(nb, _I64(1)), 1)
-        return context.get_dummy_value()
+        return sig, codegen
 
-    return sig, codegen
+    typer.__name__ = f"block_product_{rows}"
+    typer.__doc__ = f"""``out[:nb·{rows}] = M z`` for the block-sparse M of one linear group, in blocks of {rows} rows.
+
+    ``ip[e0:]`` = [{rows}, nb, ptr (nb + 1), kept columns, ...]; the values of block b are at
+    ``fp[fo + {rows}·t ...]`` for its kept columns t = ptr[b] .. ptr[b+1] − 1, {rows} contiguous
+    entries each (:func:`piezokit.sim.diagram._blocks`). Emitted as LLVM vector code (numba
+    leaves the SLP vectorizer off, so scalar accumulators would stay scalar): per kept
+    column one broadcast of z_c and, per 4 rows, one vector multiply and one vector add into
+    a register accumulator. Each row sums its products in ascending column order with a
+    separate multiply and add (no fused multiply-add), as a scalar loop would.
+    """
+    return intrinsic(typer)
+
+
+block_product_8 = _block_product(8)
+block_product_16 = _block_product(16)

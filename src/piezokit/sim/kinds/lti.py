@@ -5,11 +5,11 @@ The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ
 increments of the nf first-order-hold inputs) is one matrix M of n+p rows and n+m+nf columns
 applied to z = [x; u; δ]. The state holds ``[x; y]``, so the output phase
 is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then the
-block-sparse index of the update: nb, ptr (nb + 1), kept columns]; fp holds, per block of
-:data:`~piezokit.sim.kinds._linear.BLOCK_ROWS` rows, the entries of each kept column
+block-sparse index of the update: rows per block (8 or 16), nb, ptr (nb + 1), kept columns,
+slot of each row]; fp holds, per block, the entries of each kept column
 (:func:`piezokit.sim.diagram._blocks`): the update skips the columns that are exact zeros
-in all the block's rows (merged groups are mostly
-block-structured: 36 % nonzeros in the 40-state loop).
+in all the block's rows, and the rows are grouped into blocks by their patterns (merged
+groups are mostly block-structured: 36 % nonzeros in the 40-state loop).
 """
 
 from __future__ import annotations
@@ -135,29 +135,33 @@ class Sum(LinearBlock):
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Copy the outputs held in the augmented state."""
-    n = ip[po]
-    for i in range(no):
-        sig[so + i] = x[xo + n + i]
+    ux = np.uint64(xo + ip[po])
+    us = np.uint64(so)
+    for i in range(np.uint64(no)):
+        sig[us + i] = x[ux + i]
 
 
 @njit(cache=True)
 def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance the group's augmented state over the step: [x; y] = M z with z = [x; w; δ],
-    M block-sparse (blocks of :data:`~piezokit.sim.kinds._linear.BLOCK_ROWS` rows, per block
-    its nonzero columns, see :func:`piezokit.sim.diagram._blocks`), multiplied by the vector
-    code of :func:`~piezokit.sim.kinds._linear.block_product` (an intrinsic: it compiles into
-    the kernel, where a helper call would pass every array as an exploded struct)."""
+    M block-sparse (blocks of 8 or 16 rows, per block its nonzero columns, see
+    :func:`piezokit.sim.diagram._blocks`), multiplied by the vector code of
+    :func:`~piezokit.sim.kinds._linear.block_product_8` / ``_16`` (intrinsics: they compile
+    into the kernel, where a helper call would pass every array as an exploded struct)."""
     n = ip[po]
     if n > 0:
         m = ip[po + 1]
         nf = ip[po + 3]
         na = n + no
         # z = [x; w; δ] in the scratch vector
-        for j in range(n):
-            sx[j] = x[xo + j]
-        for j in range(ni):
-            sx[n + j] = sig[in_idx[io + j]]
+        ux = np.uint64(xo)
+        for j in range(np.uint64(n)):
+            sx[j] = x[ux + j]
+        un = np.uint64(n)
+        ui = np.uint64(io)
+        for j in range(np.uint64(ni)):
+            sx[un + j] = sig[np.uint64(in_idx[ui + j])]
         if nf > 0:
             # δ of each first-order-hold input: read ahead (a source's next sample) or predicted
             # (w_k - w_{k-1}, zero on the first step of a run from rest); the previous inputs
@@ -170,13 +174,22 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
                 wj = sx[n + ip[e]]
                 if ip[e + 1] == 2:
                     sb = ip[e + 2]
-                    d = src_data[src_off[sb] + row_next * out_len[sb] + ip[e + 3]] - wj
+                    d = src_data[np.uint64(src_off[sb] + row_next * out_len[sb] + ip[e + 3])] - wj
                 else:
                     d = wj - x[xp + i] if started else 0.0
                     x[xp + i] = wj
                 sx[n + m + i] = d
             x[xp + nf] = 1.0
-        # [x; y]⁺ = M z, block by block into the scratch vector (whole blocks), then the na rows
-        _la.block_product(fp, fo, ip, po + 4 + 4 * nf, sx, su)
-        for i in range(na):
-            x[xo + i] = su[i]
+        # [x; y]⁺ = M z, block by block into the scratch vector (whole blocks, rows grouped by
+        # their pattern), then each of the na rows from its slot
+        e0 = po + 4 + 4 * nf
+        if ip[e0] == 8:
+            _la.block_product_8(fp, fo, ip, e0, sx, su)
+        else:
+            _la.block_product_16(fp, fo, ip, e0, sx, su)
+        nb = ip[e0 + 1]
+        # unsigned indices: no negative-index wrap-around code in this copy
+        slot = np.uint64(e0 + 3 + nb + ip[e0 + 2 + nb])
+        uxo = np.uint64(xo)
+        for i in range(np.uint64(na)):
+            x[uxo + i] = su[np.uint64(ip[slot + i])]

@@ -214,6 +214,7 @@ class WhiteNoise(SourceBlock):
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Copy this step's samples."""
-    base = src_off[b] + (k - k0) * no
-    for i in range(no):
-        sig[so + i] = src_data[base + i]
+    base = np.uint64(src_off[b] + (k - k0) * no)
+    us = np.uint64(so)
+    for i in range(np.uint64(no)):
+        sig[us + i] = src_data[base + i]
