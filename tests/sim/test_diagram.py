@@ -77,6 +77,23 @@ def test_divergence_names_block_and_time():
         d.build().simulate(10.0)
 
 
+@pytest.mark.parametrize("bad_step", [0, 4, 10])
+def test_divergence_reports_the_step_and_the_first_unit_that_produced_it(bad_step):
+    # v² overflows to inf at exactly one step (also the run's last, checked after the loop);
+    # the saturation after the product sees inf too but comes later in the schedule
+    v = np.ones(11)
+    v[bad_step] = 1e200
+    d = sim.Diagram(1e-3)
+    src = d.add(sim.Source(v, "v"))
+    prod = d.add(sim.Product("prod"))
+    sat = d.add(sim.Saturation(-1.0, 1.0, "sat"))
+    d.connect(src.output, prod.inputs[0])
+    d.connect(src.output, prod.inputs[1])
+    d.connect(prod.output, sat.input)
+    with pytest.raises(SimulationError, match=rf"block prod produced a non-finite output .*\(step {bad_step}\)"):
+        d.build().simulate(10e-3)
+
+
 def _loop():
     d = sim.Diagram(1e-6)
     r = d.add(sim.Sine(0.1, 100.0, "r"))

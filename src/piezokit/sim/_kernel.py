@@ -5,8 +5,9 @@ kernel allocates nothing per step and calls no Python. One step k (time k·dt) h
 
 1. outputs, in topological order: each unit reads its inputs from the signal vector ``sig``
    and writes its outputs there (operator-like blocks also advance their memory here, and
-   sampled systems sample and update at their sample instants); then one divergence check
-   over all the signals (the first unit in the schedule with a non-finite output is reported);
+   sampled systems sample and update at their sample instants); one divergence check over
+   all the signals follows, at the start of the next step (the first unit in the schedule
+   with a non-finite output is reported, with the step that produced it);
 2. state updates of the units that have them at the plant step (linear groups, delays), from
    the inputs of step k (a linear group sees each input held or as a ramp, see
    :mod:`piezokit.sim.kinds.lti`).
@@ -46,6 +47,27 @@ from piezokit.sim.kinds import tunneling as _tunneling
 EXPONENT = 0x7FF0000000000000
 
 
+@njit(cache=True, inline="always")
+def _diverged(bits):
+    """True if a signal is ±inf or NaN (all its exponent bits set; an integer max)."""
+    top = 0
+    for i in range(bits.shape[0]):
+        e = bits[i] & EXPONENT
+        top = e if e > top else top
+    return top == EXPONENT
+
+
+@njit(cache=True)
+def _first_diverged(order, out_off, out_len, sig):
+    """The first unit in the schedule with a non-finite output."""
+    for q in range(order.shape[0]):
+        b = order[q]
+        for i in range(out_len[b]):
+            if not math.isfinite(sig[out_off[b] + i]):
+                return b
+    return -1
+
+
 @njit(cache=True, nogil=True)
 def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out_len,
         fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
@@ -68,6 +90,10 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     su = scratch_u
     sx = scratch_x
     for k in range(k0, k1):
+        # ---- divergence check of the previous step's signals (read a step after they were
+        # written: a vector load of values just stored one by one would wait for the stores)
+        if k > k0 and _diverged(sig_bits):
+            return 1, k - 1, _first_diverged(order, out_off, out_len, sig)
         # ---- phase 1: outputs in topological order
         for q in range(nu):
             b = np.uint64(order[q])  # unsigned: no negative-index wrap-around code on b
@@ -245,18 +271,6 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                 _stick_slip._fr.advance(fp, fo, x, xo, x[xo + 3], xp_stick_slip, dt, ip[po])
                 x[xo + 3] = xp_stick_slip
                 sig[so] = x[xo]
-        # ---- divergence check, once per step, on the bits: a signal is ±inf or NaN when all
-        # its exponent bits are set (an integer max, no floating-point dependency chain)
-        top = 0
-        for i in range(nsig):
-            e = sig_bits[i] & EXPONENT
-            top = e if e > top else top
-        if top == EXPONENT:
-            for q in range(nu):
-                bad = order[q]
-                for i in range(out_len[bad]):
-                    if not math.isfinite(sig[out_off[bad] + i]):
-                        return 1, k, bad
         # ---- logging
         if log_phase == 0:
             for i in range(npr):
@@ -326,4 +340,6 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                 if pos_delay == nd_delay:
                     pos_delay = 0
                 x[xo] = pos_delay
+    if k1 > k0 and _diverged(sig_bits):
+        return 1, k1 - 1, _first_diverged(order, out_off, out_len, sig)
     return 0, k1, -1

@@ -359,7 +359,8 @@ class CompiledDiagram:
         sample, read by linear groups that interpolate a ``linear`` source), written flat
         into ``buf`` (allocated once per run by :meth:`_source_buffer`), which is returned."""
         offset = 0
-        t = np.arange(k, k1 + 1) * self.dt
+        t = np.arange(k, k1 + 1, dtype=np.float64)  # whole numbers, exact
+        t *= self.dt
         rows = k1 - k + 1
         for ui, blk, rng in srcs:
             w = blk.outputs[0].width

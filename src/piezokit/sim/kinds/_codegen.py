@@ -26,8 +26,9 @@ kernel allocates nothing per step and calls no Python. One step k (time k·dt) h
 
 1. outputs, in topological order: each unit reads its inputs from the signal vector ``sig``
    and writes its outputs there (operator-like blocks also advance their memory here, and
-   sampled systems sample and update at their sample instants); then one divergence check
-   over all the signals (the first unit in the schedule with a non-finite output is reported);
+   sampled systems sample and update at their sample instants); one divergence check over
+   all the signals follows, at the start of the next step (the first unit in the schedule
+   with a non-finite output is reported, with the step that produced it);
 2. state updates of the units that have them at the plant step (linear groups, delays), from
    the inputs of step k (a linear group sees each input held or as a ramp, see
    :mod:`piezokit.sim.kinds.lti`).
@@ -53,6 +54,27 @@ from numba import njit
 EXPONENT = 0x7FF0000000000000
 
 
+@njit(cache=True, inline="always")
+def _diverged(bits):
+    """True if a signal is ±inf or NaN (all its exponent bits set; an integer max)."""
+    top = 0
+    for i in range(bits.shape[0]):
+        e = bits[i] & EXPONENT
+        top = e if e > top else top
+    return top == EXPONENT
+
+
+@njit(cache=True)
+def _first_diverged(order, out_off, out_len, sig):
+    """The first unit in the schedule with a non-finite output."""
+    for q in range(order.shape[0]):
+        b = order[q]
+        for i in range(out_len[b]):
+            if not math.isfinite(sig[out_off[b] + i]):
+                return b
+    return -1
+
+
 @njit(cache=True, nogil=True)
 def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out_len,
         fp_off, fp, ip_off, ip, x_off, x, period, src_off, src_data, src_len,
@@ -75,23 +97,15 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     su = scratch_u
     sx = scratch_x
     for k in range(k0, k1):
+        # ---- divergence check of the previous step's signals (read a step after they were
+        # written: a vector load of values just stored one by one would wait for the stores)
+        if k > k0 and _diverged(sig_bits):
+            return 1, k - 1, _first_diverged(order, out_off, out_len, sig)
         # ---- phase 1: outputs in topological order
         for q in range(nu):
             b = np.uint64(order[q])  # unsigned: no negative-index wrap-around code on b
             kd = kind[b]
-@@OUTPUTS@@        # ---- divergence check, once per step, on the bits: a signal is ±inf or NaN when all
-        # its exponent bits are set (an integer max, no floating-point dependency chain)
-        top = 0
-        for i in range(nsig):
-            e = sig_bits[i] & EXPONENT
-            top = e if e > top else top
-        if top == EXPONENT:
-            for q in range(nu):
-                bad = order[q]
-                for i in range(out_len[bad]):
-                    if not math.isfinite(sig[out_off[bad] + i]):
-                        return 1, k, bad
-        # ---- logging
+@@OUTPUTS@@        # ---- logging
         if log_phase == 0:
             for i in range(npr):
                 log[row, i] = sig[np.uint64(probe_idx[i])]
@@ -103,7 +117,9 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
         for q in range(order_upd.shape[0]):
             b = np.uint64(order_upd[q])
             kd = kind[b]
-@@UPDATES@@    return 0, k1, -1
+@@UPDATES@@    if k1 > k0 and _diverged(sig_bits):
+        return 1, k1 - 1, _first_diverged(order, out_off, out_len, sig)
+    return 0, k1, -1
 '''
 
 

@@ -161,7 +161,11 @@ class Step(SourceBlock):
         super().__init__(name, 1, unit)
 
     def samples(self, t, rng):
-        return (self.offset + self.amplitude * (t >= self.t0 - 1e-15))[:, None].astype(float)
+        # in place (one array, not four: a chunk's temporaries cost page faults); same operations
+        out = (t >= self.t0 - 1e-15).astype(float)
+        out *= self.amplitude
+        out += self.offset
+        return out[:, None]
 
 
 class Sine(SourceBlock):
@@ -180,7 +184,13 @@ class Sine(SourceBlock):
         super().__init__(name, 1, unit)
 
     def samples(self, t, rng):
-        return (self.offset + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase))[:, None]
+        # in place (one array, not five: a chunk's temporaries cost page faults); same operations
+        out = np.multiply(2 * np.pi * self.frequency, t)
+        out += self.phase
+        np.sin(out, out=out)
+        out *= self.amplitude
+        out += self.offset
+        return out[:, None]
 
 
 class WhiteNoise(SourceBlock):
