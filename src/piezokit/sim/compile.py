@@ -332,7 +332,11 @@ class CompiledDiagram:
         signals = {}
         for name, (a, b) in zip(self.probe_names, self.probe_slices):
             signals[name] = log[:, a] if b - a == 1 else log[:, a:b]
-        time = (_first(k_start, every) + every * np.arange(n_rows)) * self.dt
+        # (first + every·i)·dt, built in place (one array, not three; whole numbers are exact)
+        time = np.arange(n_rows, dtype=np.float64)
+        time *= every
+        time += _first(k_start, every)
+        time *= self.dt
         return SimulationResult(time=time, signals=signals, units=units, final_state=final, dt=self.dt,
                                 log_every=every, wall_time=wall)
 
