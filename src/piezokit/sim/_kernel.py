@@ -79,7 +79,6 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     """
     nu = order.shape[0]
     npr = probe_idx.shape[0]
-    nsig = sig.shape[0]
     sig_bits = sig.view(np.int64)
     row = 0
     # phase counters instead of a modulo per step (an integer division costs ~30 ns)
