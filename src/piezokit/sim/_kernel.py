@@ -118,12 +118,13 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                 ux_lti_view = _lti_view.np.uint64(xo)
                 uc_lti_view = _lti_view.np.uint64(fo)
                 d0_lti_view = uc_lti_view + _lti_view.np.uint64(ip[po]) * up_lti_view
+                ui_lti_view = _lti_view.np.uint64(io)
                 if no == 1:
                     acc_lti_view = 0.0
                     for j_lti_view in range(_lti_view.np.uint64(ip[po])):
                         acc_lti_view += fp[uc_lti_view + j_lti_view] * x[ux_lti_view + j_lti_view]
                     for j_lti_view in range(_lti_view.np.uint64(ip[po + 1])):
-                        acc_lti_view += fp[d0_lti_view + j_lti_view] * sig[in_idx[io + j_lti_view]]
+                        acc_lti_view += fp[d0_lti_view + j_lti_view] * sig[_lti_view.np.uint64(in_idx[ui_lti_view + j_lti_view])]
                     sig[us_lti_view] = acc_lti_view
                 else:
                     for i_lti_view in range(up_lti_view):
@@ -134,7 +135,7 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                         for i_lti_view in range(up_lti_view):
                             sig[us_lti_view + i_lti_view] += fp[base_lti_view + i_lti_view] * xj_lti_view
                     for j_lti_view in range(_lti_view.np.uint64(ip[po + 1])):
-                        wj_lti_view = sig[in_idx[io + j_lti_view]]
+                        wj_lti_view = sig[_lti_view.np.uint64(in_idx[ui_lti_view + j_lti_view])]
                         base_lti_view = d0_lti_view + j_lti_view * up_lti_view
                         for i_lti_view in range(up_lti_view):
                             sig[us_lti_view + i_lti_view] += fp[base_lti_view + i_lti_view] * wj_lti_view
@@ -150,11 +151,12 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                 io = in_off[b]
                 fo = fp_off[b]
                 xo = x_off[b]
-                v_bouc_wen = sig[in_idx[io]]
-                xh_bouc_wen = _bouc_wen._bw.advance(fp, fo, x[xo], x[xo + 1], v_bouc_wen)
-                x[xo] = xh_bouc_wen
-                x[xo + 1] = v_bouc_wen
-                sig[so] = _bouc_wen._bw.output(fp, fo, xh_bouc_wen, v_bouc_wen)
+                v_bouc_wen = sig[_bouc_wen.np.uint64(in_idx[io])]
+                ux_bouc_wen = _bouc_wen.np.uint64(xo)
+                xh_bouc_wen = _bouc_wen._bw.advance(fp, fo, x[ux_bouc_wen], x[ux_bouc_wen + _bouc_wen.np.uint64(1)], v_bouc_wen)
+                x[ux_bouc_wen] = xh_bouc_wen
+                x[ux_bouc_wen + _bouc_wen.np.uint64(1)] = v_bouc_wen
+                sig[_bouc_wen.np.uint64(so)] = _bouc_wen._bw.output(fp, fo, xh_bouc_wen, v_bouc_wen)
             elif kd == 3:  # lti_sampled
                 so = out_off[b]
                 no = out_len[b]
@@ -302,20 +304,20 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                     for j_lti in range(_lti.np.uint64(ni)):
                         sx[un_lti + j_lti] = sig[_lti.np.uint64(in_idx[ui_lti + j_lti])]
                     if nf_lti > 0:
-                        xp_lti = xo + na_lti
-                        started_lti = x[xp_lti + nf_lti] != 0.0
+                        xp_lti = _lti.np.uint64(xo + na_lti)
+                        started_lti = x[xp_lti + _lti.np.uint64(nf_lti)] != 0.0
                         row_next_lti = k + 1 - k0
-                        for i_lti in range(nf_lti):
-                            e_lti = po + 4 + 4 * i_lti
-                            wj_lti = sx[n_lti + ip[e_lti]]
-                            if ip[e_lti + 1] == 2:
-                                sb_lti = ip[e_lti + 2]
-                                d_lti = src_data[_lti.np.uint64(src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + 3])] - wj_lti
+                        for i_lti in range(_lti.np.uint64(nf_lti)):
+                            e_lti = _lti.np.uint64(po + 4) + _lti.np.uint64(4) * i_lti
+                            wj_lti = sx[_lti.np.uint64(n_lti + ip[e_lti])]
+                            if ip[e_lti + _lti.np.uint64(1)] == 2:
+                                sb_lti = _lti.np.uint64(ip[e_lti + _lti.np.uint64(2)])
+                                d_lti = src_data[_lti.np.uint64(src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + _lti.np.uint64(3)])] - wj_lti
                             else:
                                 d_lti = wj_lti - x[xp_lti + i_lti] if started_lti else 0.0
                                 x[xp_lti + i_lti] = wj_lti
-                            sx[n_lti + m_lti + i_lti] = d_lti
-                        x[xp_lti + nf_lti] = 1.0
+                            sx[_lti.np.uint64(n_lti + m_lti) + i_lti] = d_lti
+                        x[xp_lti + _lti.np.uint64(nf_lti)] = 1.0
                     e0_lti = po + 4 + 4 * nf_lti
                     if ip[e0_lti] == 8:
                         _lti._la.block_product_8(fp, fo, ip, e0_lti, sx, su)

@@ -42,8 +42,9 @@ class BoucWen(NonlinearBlock):
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance x_h exactly from the previous input to this one; y = G_h v − x_h."""
-    v = sig[in_idx[io]]
-    xh = _bw.advance(fp, fo, x[xo], x[xo + 1], v)
-    x[xo] = xh
-    x[xo + 1] = v
-    sig[so] = _bw.output(fp, fo, xh, v)
+    v = sig[np.uint64(in_idx[io])]  # unsigned indices: no wrap-around code
+    ux = np.uint64(xo)
+    xh = _bw.advance(fp, fo, x[ux], x[ux + np.uint64(1)], v)
+    x[ux] = xh
+    x[ux + np.uint64(1)] = v
+    sig[np.uint64(so)] = _bw.output(fp, fo, xh, v)

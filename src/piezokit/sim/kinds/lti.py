@@ -166,20 +166,20 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
             # δ of each first-order-hold input: read ahead (a source's next sample) or predicted
             # (w_k - w_{k-1}, zero on the first step of a run from rest); the previous inputs
             # and a started flag live after the augmented state, at x[xo + na:]
-            xp = xo + na
-            started = x[xp + nf] != 0.0
+            xp = np.uint64(xo + na)
+            started = x[xp + np.uint64(nf)] != 0.0
             row_next = k + 1 - k0
-            for i in range(nf):
-                e = po + 4 + 4 * i
-                wj = sx[n + ip[e]]
-                if ip[e + 1] == 2:
-                    sb = ip[e + 2]
-                    d = src_data[np.uint64(src_off[sb] + row_next * out_len[sb] + ip[e + 3])] - wj
+            for i in range(np.uint64(nf)):
+                e = np.uint64(po + 4) + np.uint64(4) * i
+                wj = sx[np.uint64(n + ip[e])]
+                if ip[e + np.uint64(1)] == 2:
+                    sb = np.uint64(ip[e + np.uint64(2)])
+                    d = src_data[np.uint64(src_off[sb] + row_next * out_len[sb] + ip[e + np.uint64(3)])] - wj
                 else:
                     d = wj - x[xp + i] if started else 0.0
                     x[xp + i] = wj
-                sx[n + m + i] = d
-            x[xp + nf] = 1.0
+                sx[np.uint64(n + m) + i] = d
+            x[xp + np.uint64(nf)] = 1.0
         # [x; y]⁺ = M z, block by block into the scratch vector (whole blocks, rows grouped by
         # their pattern), then each of the na rows from its slot
         e0 = po + 4 + 4 * nf

@@ -21,12 +21,13 @@ def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
     ux = np.uint64(xo)
     uc = np.uint64(fo)
     d0 = uc + np.uint64(ip[po]) * up
+    ui = np.uint64(io)
     if no == 1:  # the common case: one dot product, in a register
         acc = 0.0
         for j in range(np.uint64(ip[po])):
             acc += fp[uc + j] * x[ux + j]
         for j in range(np.uint64(ip[po + 1])):
-            acc += fp[d0 + j] * sig[in_idx[io + j]]
+            acc += fp[d0 + j] * sig[np.uint64(in_idx[ui + j])]
         sig[us] = acc
     else:
         for i in range(up):
@@ -37,7 +38,7 @@ def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
             for i in range(up):
                 sig[us + i] += fp[base + i] * xj
         for j in range(np.uint64(ip[po + 1])):
-            wj = sig[in_idx[io + j]]
+            wj = sig[np.uint64(in_idx[ui + j])]
             base = d0 + j * up
             for i in range(up):
                 sig[us + i] += fp[base + i] * wj
