@@ -6,8 +6,11 @@ compile to SIMD code).
 
 from __future__ import annotations
 
+from llvmlite import ir
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 # The helpers index with unsigned integers: numba then omits the negative-index wrap-around
 # check, and LLVM vectorizes the inner loops (measured: 3x faster than signed offsets, and
@@ -88,3 +91,84 @@ def foh_increments(ip, po, nf, m, na, xo, x, u, src_off, src_data, out_len, row_
             x[xp + i] = uj
         u[m + i] = d
     x[xp + nf] = 1.0
+
+
+# --------------------------------------------------------------------------- block product
+#: Rows per block of the block-sparse layout of a linear group's update, one choice per group
+#: (:func:`piezokit.sim.diagram._blocks`): two or four 4-wide vectors of float64 (AVX2).
+BLOCK_ROWS = (8, 16)
+
+_F64 = ir.DoubleType()
+_VEC = ir.VectorType(_F64, 4)
+_I64 = ir.IntType(64)
+_I32 = ir.IntType(32)
+
+
+def _data(context, builder, ty, value):
+    return context.make_array(ty)(context, builder, value).data
+
+
+def _i64(context, builder, ty, value):
+    return context.cast(builder, value, ty, types.int64)
+
+
+def _block_product(rows: int):
+    """The intrinsic ``block_product_<rows>(fp, fo, ip, e0, z, out)`` for blocks of ``rows`` rows."""
+    nvec = rows // 4
+
+    def typer(typingctx, fp, fo, ip, e0, z, out):
+        sig = types.void(fp, fo, ip, e0, z, out)
+
+        def codegen(context, builder, signature, args):
+            a = signature.args
+            fptr = _data(context, builder, a[0], args[0])
+            fo_ = _i64(context, builder, a[1], args[1])
+            iptr = _data(context, builder, a[2], args[2])
+            e0_ = _i64(context, builder, a[3], args[3])
+            zptr = _data(context, builder, a[4], args[4])
+            optr = _data(context, builder, a[5], args[5])
+            nb = builder.load(builder.gep(iptr, [builder.add(e0_, _I64(1))]))
+            ptr0 = builder.add(e0_, _I64(2))
+            cols = builder.add(builder.add(e0_, _I64(3)), nb)
+            accs = [cgutils.alloca_once(builder, _VEC) for _ in range(nvec)]
+            undef = ir.Constant(_VEC, ir.Undefined)
+            zeros = ir.Constant(_VEC, [0.0] * 4)
+            bcast = ir.Constant(ir.VectorType(_I32, 4), [0] * 4)
+            with cgutils.for_range(builder, nb) as block:
+                t0 = builder.load(builder.gep(iptr, [builder.add(ptr0, block.index)]))
+                t1 = builder.load(builder.gep(iptr, [builder.add(ptr0, builder.add(block.index, _I64(1)))]))
+                for v in range(nvec):
+                    builder.store(zeros, accs[v])
+                with cgutils.for_range_slice(builder, t0, t1, _I64(1)) as (t, _):
+                    c = builder.load(builder.gep(iptr, [builder.add(cols, t)]))
+                    zc = builder.insert_element(undef, builder.load(builder.gep(zptr, [c])), _I32(0))
+                    zc = builder.shuffle_vector(zc, undef, bcast)
+                    base = builder.add(fo_, builder.mul(t, _I64(rows)))
+                    for v in range(nvec):
+                        p = builder.bitcast(builder.gep(fptr, [builder.add(base, _I64(4 * v))]), _VEC.as_pointer())
+                        prod = builder.fmul(builder.load(p, align=8), zc)
+                        builder.store(builder.fadd(builder.load(accs[v]), prod), accs[v])
+                row = builder.mul(block.index, _I64(rows))
+                for v in range(nvec):
+                    p = builder.bitcast(builder.gep(optr, [builder.add(row, _I64(4 * v))]), _VEC.as_pointer())
+                    builder.store(builder.load(accs[v]), p, align=8)
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    typer.__name__ = f"block_product_{rows}"
+    typer.__doc__ = f"""``out[:nb·{rows}] = M z`` for the block-sparse M of one linear group, in blocks of {rows} rows.
+
+    ``ip[e0:]`` = [{rows}, nb, ptr (nb + 1), kept columns, ...]; the values of block b are at
+    ``fp[fo + {rows}·t ...]`` for its kept columns t = ptr[b] .. ptr[b+1] − 1, {rows} contiguous
+    entries each (:func:`piezokit.sim.diagram._blocks`). Emitted as LLVM vector code (numba
+    leaves the SLP vectorizer off, so scalar accumulators would stay scalar): per kept
+    column one broadcast of z_c and, per 4 rows, one vector multiply and one vector add into
+    a register accumulator. Each row sums its products in ascending column order with a
+    separate multiply and add (no fused multiply-add), as a scalar loop would.
+    """
+    return intrinsic(typer)
+
+
+block_product_8 = _block_product(8)
+block_product_16 = _block_product(16)

@@ -5,10 +5,11 @@ The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ
 increments of the nf first-order-hold inputs) is one matrix M of n+p rows and n+m+nf columns
 applied to z = [x; u; δ]. The state holds ``[x; y]``, so the output phase
 is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then the
-block-sparse index of the update: nb, ptr (nb + 1), kept columns]; fp holds, per block of 4
-rows, the 4 entries of each kept column (:func:`piezokit.sim.diagram._blocks`): the update
-skips the columns that are exact zeros in all 4 rows (merged groups are mostly
-block-structured: 36 % nonzeros in the 40-state loop).
+block-sparse index of the update: rows per block (8 or 16), nb, ptr (nb + 1), kept columns,
+slot of each row]; fp holds, per block, the entries of each kept column
+(:func:`piezokit.sim.diagram._blocks`): the update skips the columns that are exact zeros
+in all the block's rows, and the rows are grouped into blocks by their patterns (merged
+groups are mostly block-structured: 36 % nonzeros in the 40-state loop).
 """
 
 from __future__ import annotations
@@ -172,71 +173,61 @@ class Sum(LinearBlock):
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Copy the outputs held in the augmented state."""
-    n = ip[po]
-    for i in range(no):
-        sig[so + i] = x[xo + n + i]
+    ux = np.uint64(xo + ip[po])
+    us = np.uint64(so)
+    for i in range(np.uint64(no)):
+        sig[us + i] = x[ux + i]
 
 
 @njit(cache=True)
 def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Advance the group's augmented state over the step: [x; y] = M z with z = [x; w; δ],
-    M block-sparse (blocks of 4 rows, per block its nonzero columns, see
-    :func:`piezokit.sim.diagram._blocks`), written out here so that it compiles into the
-    kernel (a helper call passes every array as an exploded struct)."""
+    M block-sparse (blocks of 8 or 16 rows, per block its nonzero columns, see
+    :func:`piezokit.sim.diagram._blocks`), multiplied by the vector code of
+    :func:`~piezokit.sim.kinds._linear.block_product_8` / ``_16`` (intrinsics: they compile
+    into the kernel, where a helper call would pass every array as an exploded struct)."""
     n = ip[po]
     if n > 0:
         m = ip[po + 1]
         nf = ip[po + 3]
         na = n + no
         # z = [x; w; δ] in the scratch vector
-        for j in range(n):
-            sx[j] = x[xo + j]
-        for j in range(ni):
-            sx[n + j] = sig[in_idx[io + j]]
+        ux = np.uint64(xo)
+        for j in range(np.uint64(n)):
+            sx[j] = x[ux + j]
+        un = np.uint64(n)
+        ui = np.uint64(io)
+        for j in range(np.uint64(ni)):
+            sx[un + j] = sig[np.uint64(in_idx[ui + j])]
         if nf > 0:
             # δ of each first-order-hold input: read ahead (a source's next sample) or predicted
             # (w_k - w_{k-1}, zero on the first step of a run from rest); the previous inputs
             # and a started flag live after the augmented state, at x[xo + na:]
-            xp = xo + na
-            started = x[xp + nf] != 0.0
+            xp = np.uint64(xo + na)
+            started = x[xp + np.uint64(nf)] != 0.0
             row_next = k + 1 - k0
-            for i in range(nf):
-                e = po + 4 + 4 * i
-                wj = sx[n + ip[e]]
-                if ip[e + 1] == 2:
-                    sb = ip[e + 2]
-                    d = src_data[src_off[sb] + row_next * out_len[sb] + ip[e + 3]] - wj
+            for i in range(np.uint64(nf)):
+                e = np.uint64(po + 4) + np.uint64(4) * i
+                wj = sx[np.uint64(n + ip[e])]
+                if ip[e + np.uint64(1)] == 2:
+                    sb = np.uint64(ip[e + np.uint64(2)])
+                    d = src_data[np.uint64(src_off[sb] + row_next * out_len[sb] + ip[e + np.uint64(3)])] - wj
                 else:
                     d = wj - x[xp + i] if started else 0.0
                     x[xp + i] = wj
-                sx[n + m + i] = d
-            x[xp + nf] = 1.0
+                sx[np.uint64(n + m) + i] = d
+            x[xp + np.uint64(nf)] = 1.0
+        # [x; y]⁺ = M z, block by block into the scratch vector (whole blocks, rows grouped by
+        # their pattern), then each of the na rows from its slot
         e0 = po + 4 + 4 * nf
-        nb = ip[e0]
-        upc = np.uint64(e0 + 2 + nb)
-        ufo = np.uint64(fo)
-        four = np.uint64(4)
-        for blk in range(nb):
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            a3 = 0.0
-            for t in range(np.uint64(ip[e0 + 1 + blk]), np.uint64(ip[e0 + 2 + blk])):
-                v = sx[np.uint64(ip[upc + t])]
-                f = ufo + four * t
-                a0 += fp[f] * v
-                a1 += fp[f + np.uint64(1)] * v
-                a2 += fp[f + np.uint64(2)] * v
-                a3 += fp[f + np.uint64(3)] * v
-            r = xo + 4 * blk
-            x[r] = a0
-            if 4 * blk + 4 <= na:
-                x[r + 1] = a1
-                x[r + 2] = a2
-                x[r + 3] = a3
-            else:
-                if 4 * blk + 1 < na:
-                    x[r + 1] = a1
-                if 4 * blk + 2 < na:
-                    x[r + 2] = a2
+        if ip[e0] == 8:
+            _la.block_product_8(fp, fo, ip, e0, sx, su)
+        else:
+            _la.block_product_16(fp, fo, ip, e0, sx, su)
+        nb = ip[e0 + 1]
+        # unsigned indices: no negative-index wrap-around code in this copy
+        slot = np.uint64(e0 + 3 + nb + ip[e0 + 2 + nb])
+        uxo = np.uint64(xo)
+        for i in range(np.uint64(na)):
+            x[uxo + i] = su[np.uint64(ip[slot + i])]
