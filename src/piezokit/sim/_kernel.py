@@ -114,14 +114,11 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                 x[xo + 1] = v_bouc_wen
                 sig[so] = _bouc_wen._bw.output(fp, fo, xh_bouc_wen, v_bouc_wen)
             elif kd == 3:  # lti_sampled
-                ph_lti_sampled = phase[b]
-                phase[b] = ph_lti_sampled + 1 if ph_lti_sampled + 1 < period[b] else 0
-                if ph_lti_sampled == 0:
+                if phase[b] == 0:
                     n_lti_sampled = ip[po]
                     m_lti_sampled = ip[po + 1]
                     _lti_sampled._la.gather(in_idx, io, ni, sig, su)
                     _lti_sampled._la.output(fp, fo + n_lti_sampled * n_lti_sampled + m_lti_sampled * n_lti_sampled, n_lti_sampled, m_lti_sampled, no, x, xo, su, sig, so)
-                    _lti_sampled._la.update(fp, fo, n_lti_sampled, m_lti_sampled, x, xo, su, sx)
             elif kd == 4:  # saturation
                 lo_saturation = fp[fo]
                 hi_saturation = fp[fo + 1]
@@ -259,6 +256,14 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                                 x[r_lti + 1] = a1_lti
                             if 4 * blk_lti + 2 < na_lti:
                                 x[r_lti + 2] = a2_lti
+            elif kd == 3:  # lti_sampled
+                ph_lti_sampled = phase[b]
+                phase[b] = ph_lti_sampled + 1 if ph_lti_sampled + 1 < period[b] else 0
+                if ph_lti_sampled == 0:
+                    n_lti_sampled = ip[po]
+                    m_lti_sampled = ip[po + 1]
+                    _lti_sampled._la.gather(in_idx, io, ni, sig, su)
+                    _lti_sampled._la.update(fp, fo, n_lti_sampled, m_lti_sampled, x, xo, su, sx)
             elif kd == 8:  # delay
                 nd_delay = ip[po]
                 pos_delay = int(x[xo])
