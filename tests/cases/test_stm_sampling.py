@@ -61,18 +61,19 @@ def test_delay_margin_matches_the_exact_siso_value_and_exceeds_a_microsecond(ds)
     assert math.isinf(SM.delay_margin(pz.plant, ds.siso["z"].K, tau_max=1e-6))
 
 
-def test_engine_loses_the_delayed_loop_only_at_the_one_microsecond_step():
-    """A 2 µs loop delay (below the 4.4 µs margin) keeps case III in band when the engine steps
-    at 0.2 µs; at dt = 1 µs the delay splits the controller from the merged linear group and the
-    loop, now sampled at 1 MHz, leaves the band (the sweep's delayed samples)."""
+def test_engine_keeps_the_delayed_loop_at_the_one_microsecond_step():
+    """A 2 µs loop delay (below the 4.4 µs margin) keeps case III in band at dt = 1 µs as at
+    0.2 µs. Before the delay was moved to the controller group's inputs (sim.diagram.
+    _shadow_delays) the plant saw the controller output only through its 1 µs samples, which
+    alias (|K| ≈ 300 above 1 MHz), and the loop left the band (max deviation 114 %)."""
     _, sc = scenarios.load("stm-raster-mimo")
     sc = dc.replace(sc, plant=dc.replace(sc.plant, noise_asd=0.0), sim=dc.replace(sc.sim, settle=5e-3))
     out = {}
     for dt in (1e-6, 0.2e-6):
         s = dc.replace(sc, sim=dc.replace(sc.sim, dt=dt, log_every=int(round(1e-5 / dt))))
         out[dt] = S.simulate(s, duration=5e-3, delay=2e-6).metrics
-    assert out[0.2e-6]["in_band"] == 1.0 and out[0.2e-6]["max_dev_pct"] < 2.0
-    assert out[1e-6]["max_dev_pct"] > 20.0
+    for dt in out:
+        assert out[dt]["in_band"] == 1.0 and out[dt]["max_dev_pct"] < 2.0
 
 
 def test_discrete_synthesis_with_the_printed_weights_at_100_khz():

@@ -121,8 +121,9 @@ class Diagram:
         probes = self._probes or [Probe(str(p).replace(".y", ""), b.unit, p)
                                   for b in blocks for p in b.outputs]
 
-        def merged(b: Block) -> bool:
-            return isinstance(b, LinearBlock) and not (isinstance(b, LTI) and b.is_sampled)
+        blocks, wires = _shadow_delays(blocks, dict(self._wires), _merged)
+        by_name = {b.name: b for b in blocks}
+        merged = _merged
 
         # union-find of linear continuous blocks wired to each other
         parent = {b.name: b.name for b in blocks}
@@ -133,33 +134,128 @@ class Diagram:
                 a = parent[a]
             return a
 
-        for (dname, _, _), (src, _) in self._wires.items():
-            if merged(self._blocks[dname]) and merged(src.block):
+        for (dname, _, _), (src, _) in wires.items():
+            if merged(by_name[dname]) and merged(src.block):
                 parent[find(dname)] = find(src.block.name)
 
         # which output elements are read from outside their unit (or probed)
         def unit_of(name):
-            return find(name) if merged(self._blocks[name]) else name
+            return find(name) if merged(by_name[name]) else name
 
         needed: set[tuple[str, int, int]] = set()
-        for (dname, _, _), (src, se) in self._wires.items():
+        for (dname, _, _), (src, se) in wires.items():
             if unit_of(dname) != unit_of(src.block.name) or not merged(src.block):
                 needed.add((src.block.name, src.index, se))
         for pr in probes:
             for e in pr.port.indices:
                 needed.add((pr.port.block.name, pr.port.index, e))
 
-        held = _held_outputs(blocks, self._wires, merged, find)
+        held = _held_outputs(blocks, wires, merged, find)
         units: list[Unit] = []
         groups: dict[str, list[Block]] = {}
         for b in blocks:
             if merged(b):
                 groups.setdefault(find(b.name), []).append(b)
             else:
-                units.append(_single_unit(b, self.dt, self._wires))
+                units.append(_single_unit(b, self.dt, wires))
         for members in groups.values():
-            units.extend(_merge_linear(members, self._wires, needed, self.dt, held))
+            units.extend(_merge_linear(members, wires, needed, self.dt, held))
         return CompiledDiagram.from_units(self.dt, units, probes)
+
+
+def _merged(b: Block) -> bool:
+    """Whether ``b`` is merged into a linear group (a continuous linear block)."""
+    return isinstance(b, LinearBlock) and not (isinstance(b, LTI) and b.is_sampled)
+
+
+class _Shadow(LinearBlock):
+    """A copy of a continuous linear block under another name (see :func:`_shadow_delays`)."""
+
+    def __init__(self, of: LinearBlock, name: str) -> None:
+        self.of = of
+        super().__init__(name, [p.width for p in of.inputs], [p.width for p in of.outputs], unit=of.unit)
+
+    def matrices(self):
+        return self.of.matrices()
+
+
+def _shadow_delays(blocks, wires, merged):
+    """Move each delay that a continuous linear group drives to that group's inputs.
+
+    A :class:`~piezokit.sim.blocks.Delay` fed by a merged linear group splits the group, and the
+    group downstream then sees the delayed signal only through its samples at the plant step
+    (held or as a ramp). A signal that varies within a step is then aliased: the seed-000 z
+    controller has |K| ≈ 300 above 1 MHz (poles up to 1.2e9 rad/s), and a 1 µs delay at
+    dt = 1 µs turned its stable loop (spectral radius 0.975 per µs, delay margin 4.03 µs)
+    into a diverging one (1.12 per µs), whatever the hold (docs/architecture.md, "Delays").
+
+    For a linear time-invariant producer the delay commutes with it:
+    y(t − T) = (the producer driven by its inputs delayed by T)(t). So the delay's consumers
+    are fed instead by a **shadow copy** of the producer's linear cone (the merged blocks its
+    output depends on, back to the group's external inputs), whose external inputs are each
+    delayed by T. The shadow merges with the consumers' group and is discretized exactly with
+    it; the delays now sit on signals the engine samples anyway (nonlinear outputs, sources,
+    sampled systems), and each keeps the hold rule of the signal it delays. At rest the shadow
+    outputs zero for the first T, as the delay does. The delay block stays, driving only its
+    probes. Not done (the delay is kept as is) when the cone reads a delay's output (a loop
+    through the delay inside one linear cone, or a chain of delays) — a delay-differential
+    equation, which the shadow cannot represent.
+
+    Returns the new (blocks, wires); the diagram itself is not changed.
+    """
+    from piezokit.sim.kinds.delay import Delay
+
+    by_name = {b.name: b for b in blocks}
+    taken = set(by_name)
+    inputs_of: dict[str, list] = {}
+    for key, val in wires.items():
+        inputs_of.setdefault(key[0], []).append((key, val))
+    out_blocks = list(blocks)
+    new_wires = dict(wires)
+    for dl in [b for b in blocks if isinstance(b, Delay)]:
+        srcs = [wires[(dl.name, 0, e)] for e in range(dl.inputs[0].width)]
+        if not all(merged(src.block) for src, _ in srcs):
+            continue
+        cone, todo = set(), [src.block.name for src, _ in srcs]
+        while todo:
+            n = todo.pop()
+            if n in cone:
+                continue
+            cone.add(n)
+            todo += [src.block.name for _, (src, _) in inputs_of.get(n, []) if merged(src.block)]
+        ext = sorted({(src.block.name, src.index, se) for n in cone for _, (src, se) in inputs_of.get(n, [])
+                      if not merged(src.block)})
+        if any(isinstance(by_name[b], Delay) for b, _, _ in ext):
+            continue
+
+        def fresh(base):
+            name = base
+            i = 1
+            while name in taken:
+                name = f"{base}_{i}"
+                i += 1
+            taken.add(name)
+            return name
+
+        shadow = {n: _Shadow(by_name[n], fresh(f"{dl.name}__{n}")) for n in sorted(cone)}
+        delayed = {}
+        for j, (b, pi, se) in enumerate(ext):
+            blk = Delay(dl.time, fresh(f"{dl.name}__in{j}"), unit=by_name[b].unit)
+            delayed[(b, pi, se)] = blk
+            new_wires[(blk.name, 0, 0)] = (by_name[b].outputs[pi], se)
+        out_blocks += list(shadow.values()) + list(delayed.values())
+        for n in sorted(cone):
+            for (_, pi, e), (src, se) in inputs_of.get(n, []):
+                key = (shadow[n].name, pi, e)
+                if merged(src.block):
+                    new_wires[key] = (shadow[src.block.name].outputs[src.index], se)
+                else:
+                    new_wires[key] = (delayed[(src.block.name, src.index, se)].output, 0)
+        for key, (src, se) in list(new_wires.items()):
+            if src.block is dl:
+                s_src, s_se = srcs[se]
+                new_wires[key] = (shadow[s_src.block.name].outputs[s_src.index], s_se)
+    return out_blocks, new_wires
 
 
 def _held_outputs(blocks, wires, merged, find) -> set[str]:

@@ -1,0 +1,124 @@
+"""A delay fed by a continuous linear group: the engine moves it to the group's inputs.
+
+The seed-000 STM z loop lost the current with a 1 µs delay at dt = 1 µs although its delay
+margin is 4.03 µs (docs/sweep.md, docs/architecture.md "Delays"): the delay split the
+controller from the plant's group, which then saw the controller output only through its
+samples, and this controller (|K| ≈ 300 above 1 MHz, poles up to 1.2e9 rad/s) aliases there.
+The loop here is that z loop with the tunnelling linearized at the set-point as a product with
+a constant (so the loop is linear and has an exact continuous reference, a Padé delay of
+order 12, and the engine still samples the current as it does for the exponential law).
+"""
+
+import control
+import numpy as np
+import pytest
+
+from piezokit import sim
+from piezokit.cases.stm import designs as D
+from piezokit.design.plants import StmParams, _stm_blocks
+from piezokit.sim import diagram as DG
+
+
+@pytest.fixture(scope="module")
+def parts():
+    blk = _stm_blocks(StmParams(), "Hz", "nm", "eq5")
+    gb = control.ss(control.series(blk["Dzv"], blk["Dzp"]))          # u_z -> z_zp (nm)
+    kt = float(-np.asarray(control.ss(blk["Dzt"]).D).item())         # z_zp -> i_t
+    return control.ss(D.designs().siso["z"].K), gb, kt, control.ss(blk["Dzc"])
+
+
+def _loop(parts, dt, delay, *, shadow=True, duration=0.5e-3):
+    K, gb_sys, kt, ga_sys = parts
+    d = sim.Diagram(dt)
+    r = d.add(sim.Step(0.01, "r"))
+    e = d.add(sim.Sum("+-", "e"))
+    kb = d.add(sim.LTI(K, "K"))
+    gb = d.add(sim.LTI(gb_sys, "Gb"))
+    ks = d.add(sim.Source(kt, "kt"))
+    tun = d.add(sim.Product("tun"))
+    ga = d.add(sim.LTI(ga_sys, "Ga"))
+    d.connect(r.output, e.inputs[0])
+    d.connect(ga.output, e.inputs[1])
+    d.connect(e.output, kb.input)
+    if delay:
+        dl = d.add(sim.Delay(delay, "dl"))
+        d.connect(kb.output, dl.input)
+        d.connect(dl.output, gb.input)
+        d.probe(dl.output, "u_delayed")
+    else:
+        d.connect(kb.output, gb.input)
+    d.connect(gb.output, tun.inputs[0])
+    d.connect(ks.output, tun.inputs[1])
+    d.connect(tun.output, ga.input)
+    d.probe(ga.output, "v")
+    d.probe(kb.output, "u")
+    if shadow:
+        return d.build().simulate(duration)
+    keep = DG._shadow_delays
+    DG._shadow_delays = lambda blocks, wires, merged: (blocks, wires)
+    try:
+        return d.build().simulate(duration)
+    finally:
+        DG._shadow_delays = keep
+
+
+def _continuous(parts, delay, t):
+    K, gb, kt, ga = parts
+    loop = control.series(K, gb, kt * ga)
+    if delay:
+        num, den = control.pade(delay, 12)
+        loop = control.series(control.ss(control.tf(num, den)), loop)
+    out = control.forced_response(control.feedback(loop, 1), t, 0.01 * np.ones_like(t)).outputs
+    return np.asarray(out).ravel()
+
+
+def _error(parts, dt, delay):
+    res = _loop(parts, dt, delay)
+    return np.abs(np.asarray(res["v"]).ravel() - _continuous(parts, delay, res.time)).max() / 0.01, res
+
+
+@pytest.mark.parametrize("delay", [1e-6, 3e-6])
+def test_delayed_loop_is_as_accurate_as_the_delay_free_loop_at_one_microsecond(parts, delay):
+    """Against the continuous loop (delay: Padé 12), the engine at dt = 1 µs with a 1 or 3 µs
+    delay (below the 4.03 µs margin) is as close as without delay: the delay adds no error of
+    its own; what remains is the first-order hold of the sampled current."""
+    e0, _ = _error(parts, 1e-6, 0.0)
+    ed, res = _error(parts, 1e-6, delay)
+    assert ed < 1.2 * e0 and e0 < 0.5
+    u, ud = np.asarray(res["u"]).ravel(), np.asarray(res["u_delayed"]).ravel()
+    n = round(delay / 1e-6)
+    np.testing.assert_array_equal(ud[n:], u[:-n])     # the delay block still logs its samples
+
+
+def test_the_old_construction_diverges(parts):
+    """The delay splitting the groups (the plant sees the controller output's samples): the same
+    loop diverges at dt = 1 µs, with any delay the continuous loop tolerates."""
+    res = _loop(parts, 1e-6, 1e-6, shadow=False)
+    assert np.abs(np.asarray(res["v"]).ravel()).max() > 1e6 * 0.01    # grows without bound
+    e, _ = _error(parts, 1e-6, 1e-6)
+    assert e < 0.5
+
+
+def test_error_is_second_order_in_the_step(parts):
+    e1, _ = _error(parts, 1e-6, 2e-6)
+    e2, _ = _error(parts, 0.5e-6, 2e-6)
+    assert 3.0 < e1 / e2 < 6.0
+
+
+def test_a_delay_inside_one_linear_loop_is_kept():
+    """With no nonlinear block in the loop the delay closes a loop inside one linear cone
+    (a delay-differential equation): it stays a sampled delay (and the loop runs)."""
+    d = sim.Diagram(1e-6)
+    r = d.add(sim.Step(1.0, "r"))
+    e = d.add(sim.Sum("+-", "e"))
+    g = d.add(sim.LTI(control.ss(control.tf([1e4], [1, 0])), "g"))
+    dl = d.add(sim.Delay(2e-6, "dl"))
+    d.connect(r.output, e.inputs[0])
+    d.connect(dl.output, e.inputs[1])
+    d.connect(e.output, g.input)
+    d.connect(g.output, dl.input)
+    d.probe(g.output, "y")
+    model = d.build()
+    assert not any("__" in n for n in model.unit_names)
+    y = np.asarray(model.simulate(2e-3)["y"]).ravel()
+    assert abs(y[-1] - 1.0) < 1e-3
