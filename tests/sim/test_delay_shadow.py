@@ -122,3 +122,57 @@ def test_a_delay_inside_one_linear_loop_is_kept():
     assert not any("__" in n for n in model.unit_names)
     y = np.asarray(model.simulate(2e-3)["y"]).ravel()
     assert abs(y[-1] - 1.0) < 1e-3
+
+
+def _chain(delay, *, probe_delay=False, nonlinear_reader=False):
+    """Held samples -> fast lead-lag G1 -> [delay] -> resonant G2: open loop, all linear."""
+    v = np.random.default_rng(2).standard_normal(400)
+    g1 = control.ss(control.tf([1 / 2e4, 1], [1 / 5e7, 1]))
+    g2 = control.ss(control.tf([4e10], [1, 4e4, 4e10]))
+    d = sim.Diagram(1e-6)
+    s = d.add(sim.Source(v, "s"))
+    b1 = d.add(sim.LTI(g1, "G1"))
+    b2 = d.add(sim.LTI(g2, "G2"))
+    d.connect(s.output, b1.input)
+    if delay:
+        dl = d.add(sim.Delay(delay, "dl"))
+        d.connect(b1.output, dl.input)
+        d.connect(dl.output, b2.input)
+        if probe_delay:
+            d.probe(dl.output, "u_delayed")
+        if nonlinear_reader:
+            sat = d.add(sim.Saturation(-1e9, 1e9, "sat"))
+            d.connect(dl.output, sat.input)
+            d.probe(sat.output, "sat")
+    else:
+        d.connect(b1.output, b2.input)
+    d.probe(b2.output, "y")
+    d.probe(b1.output, "u")
+    return d.build()
+
+
+def test_delayed_linear_chain_is_the_undelayed_chain_shifted():
+    """Held input: the merged chain is exact (ZOH), and with the delay moved to the input the
+    delayed chain is that exact output shifted by N steps, to round-off."""
+    ref = np.asarray(_chain(0.0).simulate(399e-6)["y"]).ravel()
+    model = _chain(3e-6, probe_delay=True, nonlinear_reader=True)
+    res = model.simulate(399e-6)
+    y = np.asarray(res["y"]).ravel()
+    np.testing.assert_allclose(y[3:], ref[:-3], rtol=0, atol=1e-12 * np.abs(ref).max())
+    assert np.all(y[:3] == 0.0)
+    u = np.asarray(res["u"]).ravel()
+    np.testing.assert_array_equal(np.asarray(res["u_delayed"]).ravel()[3:], u[:-3])
+    np.testing.assert_array_equal(np.asarray(res["sat"]).ravel()[3:], u[:-3])   # nonlinear reader: samples
+
+
+def test_delay_read_only_by_a_nonlinear_block_is_not_rewritten():
+    d = sim.Diagram(1e-6)
+    s = d.add(sim.Source(np.arange(10.0), "s"))
+    g = d.add(sim.LTI(control.ss(control.tf([1.0], [1e-5, 1])), "g"))
+    dl = d.add(sim.Delay(2e-6, "dl"))
+    q = d.add(sim.Quantizer(0.01, "q"))
+    d.connect(s.output, g.input)
+    d.connect(g.output, dl.input)
+    d.connect(dl.output, q.input)
+    d.probe(q.output, "q")
+    assert not any("__" in n for n in d.build().unit_names)

@@ -187,7 +187,7 @@ def _shadow_delays(blocks, wires, merged):
     (held or as a ramp). A signal that varies within a step is then aliased: the seed-000 z
     controller has |K| ≈ 300 above 1 MHz (poles up to 1.2e9 rad/s), and a 1 µs delay at
     dt = 1 µs turned its stable loop (spectral radius 0.975 per µs, delay margin 4.03 µs)
-    into a diverging one (1.12 per µs), whatever the hold (docs/architecture.md, "Delays").
+    into a diverging one (1.12 per µs), whatever the hold (docs/architecture.md, "Delays fed by a linear group").
 
     For a linear time-invariant producer the delay commutes with it:
     y(t − T) = (the producer driven by its inputs delayed by T)(t). So the delay's consumers
@@ -196,10 +196,11 @@ def _shadow_delays(blocks, wires, merged):
     delayed by T. The shadow merges with the consumers' group and is discretized exactly with
     it; the delays now sit on signals the engine samples anyway (nonlinear outputs, sources,
     sampled systems), and each keeps the hold rule of the signal it delays. At rest the shadow
-    outputs zero for the first T, as the delay does. The delay block stays, driving only its
-    probes. Not done (the delay is kept as is) when the cone reads a delay's output (a loop
-    through the delay inside one linear cone, or a chain of delays) — a delay-differential
-    equation, which the shadow cannot represent.
+    outputs zero for the first T, as the delay does. Only the linear consumers are rewired;
+    the delay block stays for its probes and its nonlinear consumers (which read samples
+    anyway, exact at the steps). Not done when no linear group reads the delay, nor when the
+    cone reads a delay's output (a loop through the delay inside one linear cone, a
+    delay-differential equation, which the shadow cannot represent; or a chain of delays).
 
     Returns the new (blocks, wires); the diagram itself is not changed.
     """
@@ -212,10 +213,20 @@ def _shadow_delays(blocks, wires, merged):
         inputs_of.setdefault(key[0], []).append((key, val))
     out_blocks = list(blocks)
     new_wires = dict(wires)
+
+    def fresh(base):
+        name, i = base, 1
+        while name in taken:
+            name, i = f"{base}_{i}", i + 1
+        taken.add(name)
+        return name
+
     for dl in [b for b in blocks if isinstance(b, Delay)]:
         srcs = [wires[(dl.name, 0, e)] for e in range(dl.inputs[0].width)]
         if not all(merged(src.block) for src, _ in srcs):
             continue
+        if not any(src.block is dl and merged(by_name[key[0]]) for key, (src, _) in wires.items()):
+            continue  # no linear group reads the delay: its samples are exact where they are read
         cone, todo = set(), [src.block.name for src, _ in srcs]
         while todo:
             n = todo.pop()
@@ -227,16 +238,6 @@ def _shadow_delays(blocks, wires, merged):
                       if not merged(src.block)})
         if any(isinstance(by_name[b], Delay) for b, _, _ in ext):
             continue
-
-        def fresh(base):
-            name = base
-            i = 1
-            while name in taken:
-                name = f"{base}_{i}"
-                i += 1
-            taken.add(name)
-            return name
-
         shadow = {n: _Shadow(by_name[n], fresh(f"{dl.name}__{n}")) for n in sorted(cone)}
         delayed = {}
         for j, (b, pi, se) in enumerate(ext):
@@ -252,7 +253,7 @@ def _shadow_delays(blocks, wires, merged):
                 else:
                     new_wires[key] = (delayed[(src.block.name, src.index, se)].output, 0)
         for key, (src, se) in list(new_wires.items()):
-            if src.block is dl:
+            if src.block is dl and merged(by_name[key[0]]):
                 s_src, s_se = srcs[se]
                 new_wires[key] = (shadow[s_src.block.name].outputs[s_src.index], s_se)
     return out_blocks, new_wires
