@@ -176,3 +176,44 @@ def test_delay_read_only_by_a_nonlinear_block_is_not_rewritten():
     d.connect(dl.output, q.input)
     d.probe(q.output, "q")
     assert not any("__" in n for n in d.build().unit_names)
+
+
+def _mimo_chain(delay):
+    """Two held inputs and a nonlinear one -> a 2x2 coupled G1 and a Sum on element views ->
+    [a width-2 delay] -> per-element G2 blocks, crossed."""
+    rng = np.random.default_rng(4)
+    v = rng.standard_normal((400, 2))
+    g1 = control.ss([[-3e4, 1e4], [0.0, -5e5]], [[1.0, 0.5], [0.0, 2.0]], [[1.0, 0.0], [0.3, 1.0]],
+                    [[0.0, 0.1], [1.0, 0.0]])
+    d = sim.Diagram(1e-6)
+    s = d.add(sim.Source(v, "s", width=2))
+    lag = d.add(sim.LTI(control.ss(control.tf([1.0], [1e-5, 1])), "lag"))
+    sat = d.add(sim.Saturation(-0.2, 0.2, "sat"))
+    b1 = d.add(sim.LTI(g1, "G1"))
+    mix = d.add(sim.Sum("++", "mix", width=1))
+    d.connect(s.output[0], lag.input)
+    d.connect(lag.output, sat.input)
+    d.connect(s.output, b1.input)
+    d.connect(b1.output[1], mix.inputs[0])
+    d.connect(sat.output, mix.inputs[1])
+    g2a = d.add(sim.LTI(control.ss(control.tf([4e10], [1, 4e4, 4e10])), "G2a"))
+    g2b = d.add(sim.LTI(control.ss(control.tf([1.0], [2e-6, 1])), "G2b"))
+    if delay:
+        dl = d.add(sim.Delay(delay, "dl", width=2))
+        d.connect(b1.output[0], dl.input[0])
+        d.connect(mix.output, dl.input[1])
+        d.connect(dl.output[1], g2a.input)
+        d.connect(dl.output[0], g2b.input)
+    else:
+        d.connect(mix.output, g2a.input)
+        d.connect(b1.output[0], g2b.input)
+    d.probe(g2a.output, "a")
+    d.probe(g2b.output, "b")
+    return d.build().simulate(399e-6)
+
+
+def test_width_two_delay_on_element_views_is_the_undelayed_shifted():
+    ref, res = _mimo_chain(0.0), _mimo_chain(2e-6)
+    for name in ("a", "b"):
+        r, y = np.asarray(ref[name]).ravel(), np.asarray(res[name]).ravel()
+        np.testing.assert_allclose(y[2:], r[:-2], rtol=0, atol=1e-12 * np.abs(r).max(), err_msg=name)
