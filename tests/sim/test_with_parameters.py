@@ -217,3 +217,29 @@ def test_a_hysteresis_operator_takes_new_weights_but_keeps_its_memory_size():
     _same_run(_pi_loop(w), cd.with_parameters({"h": PIParams(np.linspace(0.0, 1.5, 4), np.asarray(w))}), 2e-3)
     with pytest.raises(ParameterError, match=r"h: the new parameters change the state size of unit h: 4 -> 5"):
         cd.with_parameters({"h": PIParams(np.linspace(0.0, 1.5, 5), np.ones(5))})
+
+
+def _delayed_between_groups(k_gain, time, max_time=6e-6, dt=1e-6):
+    # Sine -> g1 -> lag -> g2: the build moves the delay to g1's input (a shadow of g1 merges with
+    # g2, diagram._shadow_delays); with_parameters must carry a new g1 or a new delay into the copy
+    d = sim.Diagram(dt)
+    r = d.add(sim.Sine(1.0, 3e3, "r"))
+    g1 = d.add(sim.LTI(dyn.first_order_lag(k_gain, 2 * np.pi * 20e3), "g1"))
+    lag = d.add(sim.Delay(time, "lag", max_time=max_time))
+    g2 = d.add(sim.LTI(dyn.first_order_lag(1.0, 2 * np.pi * 5e3), "g2"))
+    d.connect(r.output, g1.input)
+    d.connect(g1.output, lag.input)
+    d.connect(lag.output, g2.input)
+    d.probe(g2.output, "y")
+    return d.build()
+
+
+def test_a_shadowed_delay_and_its_producer_follow_with_parameters():
+    cd = _delayed_between_groups(1.0, 2e-6)
+    assert any("__" in u.name for u in cd.recipe.units)  # the shadow copy exists
+    new = cd.with_parameters({"g1": dyn.first_order_lag(2.5, 2 * np.pi * 20e3)})
+    _same_run(_delayed_between_groups(2.5, 2e-6), new, 3e-4)
+    new = cd.with_parameters({"lag": 5e-6})
+    _same_run(_delayed_between_groups(1.0, 5e-6), new, 3e-4)
+    with pytest.raises(ParameterError, match=r"no block named 'lag__in0'"):
+        cd.with_parameters({"lag__in0": 3e-6})

@@ -127,14 +127,28 @@ def _new_blocks(rc: Recipe, overrides) -> dict[str, Block]:
     """Each override as a block (its ``with_parameters``), checked against the compiled one."""
     if not isinstance(overrides, Mapping):
         raise ParameterError(f"overrides: expected a mapping of block name -> new value, got {type(overrides).__name__}")
+    from piezokit.sim.diagram import _Shadow
+
+    derived = {n for n, b in rc.blocks.items() if isinstance(b, _Shadow) or hasattr(b, "shadow_of")}
     out: dict[str, Block] = {}
     for name, value in overrides.items():
-        old = rc.blocks.get(name) if isinstance(name, str) else None
+        old = rc.blocks.get(name) if isinstance(name, str) and name not in derived else None
         if old is None:
-            raise ParameterError(f"overrides: no block named {name!r}; the blocks are {', '.join(rc.blocks)}")
+            own = ", ".join(n for n in rc.blocks if n not in derived)
+            raise ParameterError(f"overrides: no block named {name!r}; the blocks are {own}")
         new = old.with_parameters(value)
         _check_block(old, new)
         out[name] = new
+    # the build's copies (delay shadows, diagram._shadow_delays) follow their originals
+    for name in derived:
+        blk = rc.blocks[name]
+        if isinstance(blk, _Shadow) and blk.of.name in out:
+            out[name] = _Shadow(out[blk.of.name], name)
+        elif getattr(blk, "shadow_of", None) in out:
+            new = blk.with_parameters(overrides[blk.shadow_of])
+            _check_block(blk, new)
+            new.shadow_of = blk.shadow_of
+            out[name] = new
     return out
 
 
