@@ -132,6 +132,7 @@ CHILD = textwrap.dedent("""
     from dataclasses import dataclass
     from piezokit.sweep import spec as S
     from piezokit.sweep.run import run_sweep
+    from piezokit._interrupt import catch_interrupts, interrupted
 
     GO, STALL = sys.argv[2], int(sys.argv[3])
 
@@ -150,6 +151,8 @@ CHILD = textwrap.dedent("""
             pass
         def evaluate(self, t):
             while t.x >= STALL and not os.path.exists(GO):
+                if interrupted():   # a SIGINT a finalizer swallowed (the CLI's catch_interrupts)
+                    raise KeyboardInterrupt
                 time.sleep(0.02)
             return {"y": t.x * t.gain, "z": t.x ** 2}
 
@@ -160,8 +163,9 @@ CHILD = textwrap.dedent("""
                                "gain": {"dist": "lognormal", "median": 1.0, "sigma": 0.2}}}
         sp = S.from_dict(data)
         try:
-            run_sweep(sp, sys.argv[1], workers=int(sys.argv[4]), resume=sys.argv[5] == "resume",
-                      progress=False, flush_rows=1, adapter=Stalling())
+            with catch_interrupts():   # as the CLI runs it
+                run_sweep(sp, sys.argv[1], workers=int(sys.argv[4]), resume=sys.argv[5] == "resume",
+                          progress=False, flush_rows=1, adapter=Stalling())
         except KeyboardInterrupt:
             sys.exit(130)
 """)

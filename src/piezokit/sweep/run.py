@@ -329,7 +329,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str 
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
                                TimeRemainingColumn)
 
-    from piezokit._interrupt import deferred
+    from piezokit._interrupt import deferred, interrupted
 
     t0 = time.perf_counter()
     be = _Backend(backend, workers, address)
@@ -359,6 +359,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, backend: str 
                     for row in gen:
                         buffer.append(row)
                         bar.advance(task)
+                        if interrupted():   # a Ctrl-C that a finalizer swallowed: stop now, not at the end
+                            raise KeyboardInterrupt
                         now = time.perf_counter()
                         if len(buffer) >= flush_rows or now - last >= flush_seconds:
                             with deferred():
