@@ -8,6 +8,7 @@ Heavy imports (numba kernels, python-control) stay inside the command functions 
 from __future__ import annotations
 
 import importlib
+import sys
 
 import typer
 
@@ -34,5 +35,36 @@ for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(app)
 
 
+def main() -> None:
+    """The ``piezokit`` command: :data:`app`, and exit code 130 after Ctrl-C whatever CPython does.
+
+    ``one_line_errors`` turns Ctrl-C into ``interrupted`` and exit code 130. CPython may still
+    end the process by re-sending itself SIGINT at shutdown (exit status −2 to a parent): it
+    does so whenever a KeyboardInterrupt passed through one of its ``PyRun_*`` entry points on
+    the way, even one that was caught afterwards (``_Py_UnhandledKeyboardInterrupt``; seen
+    once in ``tests/cli/test_interrupt.py``). After an interrupt the run folder is already
+    cleaned up, so the process flushes its streams and exits with 130 at once.
+    """
+    try:
+        app(prog_name="piezokit")
+    except SystemExit as exc:
+        if exc.code == 130:
+            _exit_interrupted()
+        raise
+    except KeyboardInterrupt:  # pragma: no cover - one_line_errors catches it first
+        _exit_interrupted()
+
+
+def _exit_interrupted() -> None:
+    import os
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # pragma: no cover - a closed pipe
+            pass
+    os._exit(130)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    app()
+    main()
