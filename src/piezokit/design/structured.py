@@ -29,6 +29,7 @@ the structure, γ_struct / γ_full ≥ 1, is reported beside it.
 
 from __future__ import annotations
 
+import abc
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -64,7 +65,7 @@ def _check_box(names, lower, upper, initial) -> None:
             raise ParameterError(f"initial: {n} = {x0} lies outside [{lo}, {hi}]")
 
 
-class Structure:
+class Structure(abc.ABC):
     """A controller structure K(θ): names, box and initial point of θ, and ``to_ss``.
 
     Subclasses are frozen dataclasses with fields ``lower``, ``upper``, ``initial`` (tuples,
@@ -81,9 +82,9 @@ class Structure:
         """Number of tuned parameters."""
         return len(self.names)
 
-    def to_ss(self, theta) -> control.StateSpace:  # pragma: no cover - abstract
+    @abc.abstractmethod
+    def to_ss(self, theta) -> control.StateSpace:
         """Controller for the parameter vector ``theta`` (measurements → controls)."""
-        raise NotImplementedError
 
     def params(self, theta) -> dict:
         """``theta`` as a dict name → value."""
