@@ -135,15 +135,21 @@ def hinf_norm_abcd(a, b, c, d, dt: float = 0.0) -> tuple[float, float]:
     peak, refined by golden-section search, is returned. The returned norm is thus never below
     a value σ̄ actually reaches.
     """
+    return hinf_norm_checked(a, b, c, d, dt)[:2]
+
+
+def hinf_norm_checked(a, b, c, d, dt: float = 0.0) -> tuple[float, float, float]:
+    """:func:`hinf_norm_abcd` and what AB13DD alone said: (norm, peak frequency, AB13DD's norm)."""
     if a.shape[0] == 0:
-        return (float(np.linalg.norm(d, 2)) if d.size else 0.0), 0.0
+        g0 = float(np.linalg.norm(d, 2)) if d.size else 0.0
+        return g0, 0.0, g0
     if not is_stable(a, dt):
-        return math.inf, math.nan
+        return math.inf, math.nan, math.inf
     gpeak, fpeak = ab13dd_norm(a, b, c, d, dt)
     g_grid, w_grid = _grid_peak(a, b, c, d, dt, fpeak)
     if g_grid > gpeak * (1.0 + 1e-9):
-        return g_grid, w_grid
-    return gpeak, fpeak
+        return g_grid, w_grid, gpeak
+    return gpeak, fpeak, gpeak
 
 
 def ab13dd_norm(a, b, c, d, dt: float = 0.0) -> tuple[float, float]:
@@ -160,13 +166,24 @@ def ab13dd_norm(a, b, c, d, dt: float = 0.0) -> tuple[float, float]:
     return float(gpeak), float(fpeak)
 
 
+def freqresp_batched(a, b, c, d, omega: np.ndarray, dt: float = 0.0) -> np.ndarray:
+    """G(jω) (or G(e^{jωdt})) on ``omega`` by one batched solve, shape (len(omega), p, m).
+
+    The same numbers as :func:`freqresp_abcd` up to rounding; faster on many frequencies of a
+    small system (one LAPACK call for all of them), which is what grid searches need.
+    """
+    omega = np.asarray(omega, dtype=float)
+    s = 1j * omega if dt == 0 else np.exp(1j * omega * dt)
+    n = a.shape[0]
+    if n == 0:
+        return np.broadcast_to(d.astype(complex), (omega.size,) + d.shape).copy()
+    m = s[:, None, None] * np.eye(n)[None] - a[None]
+    return c[None] @ np.linalg.solve(m, np.broadcast_to(b.astype(complex), (omega.size,) + b.shape)) + d[None]
+
+
 def _sigma_max(a, b, c, d, w: np.ndarray, dt: float) -> np.ndarray:
     """σ̄(G) at the frequencies w (rad/s), batched."""
-    s = 1j * w if dt == 0 else np.exp(1j * w * dt)
-    n = a.shape[0]
-    m = s[:, None, None] * np.eye(n)[None] - a[None]
-    h = c[None] @ np.linalg.solve(m, np.broadcast_to(b.astype(complex), (w.size,) + b.shape)) + d[None]
-    return np.linalg.svd(h, compute_uv=False)[:, 0]
+    return np.linalg.svd(freqresp_batched(a, b, c, d, w, dt), compute_uv=False)[:, 0]
 
 
 def _grid_peak(a, b, c, d, dt: float, w_hint: float) -> tuple[float, float]:

@@ -132,13 +132,7 @@ def _candidate(params: dict, la: LoopAnalysis) -> Candidate:
 
 def _fr(a, b, c, d, w, dt) -> np.ndarray:
     """SISO frequency response on ``w`` by one batched solve (small systems)."""
-    n = a.shape[0]
-    z = 1j * w if dt == 0 else np.exp(1j * w * dt)
-    if n == 0:
-        return np.full(w.shape, d[0, 0], dtype=complex)
-    m = z[:, None, None] * np.eye(n)[None] - a[None]
-    x = np.linalg.solve(m, np.broadcast_to(b.astype(complex), (w.size, n, 1)))
-    return (c[None] @ x)[:, 0, 0] + d[0, 0]
+    return _ss.freqresp_batched(a, b, c, d, w, dt)[:, 0, 0]
 
 
 class _Quick:

@@ -548,10 +548,7 @@ def closed_loop_norm(a, b, c, d) -> tuple[float, float, float]:
     (float, float, float)
         The norm, its peak frequency (rad/s) and AB13DD's value.
     """
-    g, w = _ss.hinf_norm_abcd(a, b, c, d)
-    if not math.isfinite(g) or a.shape[0] == 0:
-        return g, w, g
-    return g, w, _ss.ab13dd_norm(a, b, c, d)[0]
+    return _ss.hinf_norm_checked(a, b, c, d)
 
 
 def _one_start(f, x0: np.ndarray, max_evaluations: int, tol: float, restarts: int):
