@@ -303,7 +303,7 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                         sx[un_lti + j_lti] = sig[_lti.np.uint64(in_idx[ui_lti + j_lti])]
                     if nf_lti > 0:
                         xp_lti = _lti.np.uint64(xo + na_lti)
-                        started_lti = x[xp_lti + _lti.np.uint64(nf_lti)] != 0.0
+                        done_lti = x[xp_lti + _lti.np.uint64(nf_lti)]
                         row_next_lti = k + 1 - k0
                         for i_lti in range(_lti.np.uint64(nf_lti)):
                             e_lti = _lti.np.uint64(po + 4) + _lti.np.uint64(4) * i_lti
@@ -312,10 +312,11 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                                 sb_lti = _lti.np.uint64(ip[e_lti + _lti.np.uint64(2)])
                                 d_lti = src_data[_lti.np.uint64(src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + _lti.np.uint64(3)])] - wj_lti
                             else:
-                                d_lti = wj_lti - x[xp_lti + i_lti] if started_lti else 0.0
+                                d_lti = wj_lti - x[xp_lti + i_lti] if done_lti > ip[e_lti + _lti.np.uint64(3)] else 0.0
                                 x[xp_lti + i_lti] = wj_lti
                             sx[_lti.np.uint64(n_lti + m_lti) + i_lti] = d_lti
-                        x[xp_lti + _lti.np.uint64(nf_lti)] = 1.0
+                        if done_lti < 4000000000000000.0:
+                            x[xp_lti + _lti.np.uint64(nf_lti)] = done_lti + 1.0
                     e0_lti = po + 4 + 4 * nf_lti
                     if ip[e0_lti] == 8:
                         _lti._la.block_product_8(fp, fo, ip, e0_lti, sx, su)

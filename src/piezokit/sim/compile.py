@@ -155,12 +155,16 @@ class CompiledDiagram:
             shared = owner_x[u.state_of] if u.state_of is not None else nx
             ipu = pk.ip
             if pk.kind == kinds.LTI and len(ipu) > 3 and ipu[3] > 0:
-                # first-order-hold inputs read ahead from a source: where its samples are
+                # first-order-hold inputs: where a source's samples are (read ahead), or the
+                # steps of the delay that produces a predicted one
                 ipu = ipu.copy()
                 for e in range(int(ipu[3])):
                     key = u.inputs[int(ipu[4 + 4 * e])]
                     ipu[6 + 4 * e] = producer[key]
                     ipu[7 + 4 * e] = sig_of[key] - out_off[producer[key]]
+                    if ipu[5 + 4 * e] == 1:  # predicted: a delay's output starts after its N steps
+                        pu = units[producer[key]].packed
+                        ipu[7 + 4 * e] = pu.ip[0] if pu.kind == kinds.DELAY else 0
             fp_off.append(nf); ip_off.append(ni); x_off.append(shared); x_len.append(len(pk.x0))
             fps.append(pk.fp); ips.append(ipu); xs.append(pk.x0)
             nf += len(pk.fp); ni += len(ipu); nx += len(pk.x0)

@@ -245,11 +245,14 @@ def _shadow_delays(blocks, wires, merged):
                 continue
             cone.add(n)
             todo += [src.block.name for _, (src, _) in inputs_of.get(n, []) if merged(src.block)]
-        ext = sorted({(src.block.name, src.index, se) for n in cone for _, (src, se) in inputs_of.get(n, [])
-                      if not merged(src.block)})
+        copied = _inner_nonlinear(cone, inputs_of, merged, by_name)
+        inside = cone | copied
+        ext = sorted({(src.block.name, src.index, se) for n in inside for _, (src, se) in inputs_of.get(n, [])
+                      if not merged(src.block) and src.block.name not in copied})
         if any(isinstance(by_name[b], Delay) for b, _, _ in ext):
             continue
         shadow = {n: _Shadow(by_name[n], fresh(f"{dl.name}__{n}")) for n in sorted(cone)}
+        shadow.update({n: _copy_block(by_name[n], fresh(f"{dl.name}__{n}")) for n in sorted(copied)})
         delayed = {}
         for j, (b, pi, se) in enumerate(ext):
             blk = Delay(dl.time, fresh(f"{dl.name}__in{j}"), unit=by_name[b].unit, max_time=dl.max_time)
@@ -257,10 +260,10 @@ def _shadow_delays(blocks, wires, merged):
             delayed[(b, pi, se)] = blk
             new_wires[(blk.name, 0, 0)] = (by_name[b].outputs[pi], se)
         out_blocks += list(shadow.values()) + list(delayed.values())
-        for n in sorted(cone):
+        for n in sorted(inside):
             for (_, pi, e), (src, se) in inputs_of.get(n, []):
                 key = (shadow[n].name, pi, e)
-                if merged(src.block):
+                if src.block.name in shadow:
                     new_wires[key] = (shadow[src.block.name].outputs[src.index], se)
                 else:
                     new_wires[key] = (delayed[(src.block.name, src.index, se)].output, 0)
@@ -269,6 +272,47 @@ def _shadow_delays(blocks, wires, merged):
                 s_src, s_se = srcs[se]
                 new_wires[key] = (shadow[s_src.block.name].outputs[s_src.index], s_se)
     return out_blocks, new_wires
+
+
+def _inner_nonlinear(cone, inputs_of, merged, by_name) -> set[str]:
+    """Nonlinear blocks that read only the cone (or each other) and that the cone reads.
+
+    They close loops inside the controller side through a nonlinearity (the STM
+    feedforward: u → amplifier model → Bouc-Wen model → x̂_h → u). The shadow copies them
+    too: the shadow is then the delayed copy of the loop, closed as the original is. Left
+    outside, they are delayed inputs of an open linear cone, whose loop gain can have a pole
+    at s = 0 (the STM compensator's: 1/(1 + s/b) under positive feedback), so that a start-up
+    or round-off difference between the shadow and the original never decays.
+    """
+    from piezokit.sim.kinds.delay import Delay
+
+    copied: set[str] = set()
+    changed = True
+    while changed:
+        changed = False
+        inside = cone | copied
+        ext = sorted({src.block.name for n in inside for _, (src, _) in inputs_of.get(n, [])
+                      if not merged(src.block) and src.block.name not in inside})
+        for e in ext:
+            blk, ins = by_name[e], inputs_of.get(e, [])
+            if (isinstance(blk, NonlinearBlock) and not isinstance(blk, Delay) and ins
+                    and all(src.block.name in inside for _, (src, _) in ins)):
+                copied.add(e)
+                changed = True
+    return copied
+
+
+def _copy_block(b: NonlinearBlock, name: str) -> NonlinearBlock:
+    """The nonlinear block ``b`` under another name (same parameters, new ports); it remembers
+    ``copy_of`` so that it follows ``b`` on ``with_parameters`` (sim/reparam.py)."""
+    import copy
+
+    new = copy.copy(b)
+    new.name = name
+    new.inputs = tuple(dataclasses.replace(p, block=new) for p in b.inputs)
+    new.outputs = tuple(dataclasses.replace(p, block=new) for p in b.outputs)
+    new.copy_of = getattr(b, "copy_of", b.name)
+    return new
 
 
 def _held_outputs(blocks, wires, merged, find) -> set[str]:
@@ -565,7 +609,7 @@ def _merge_linear(members, wires, needed, dt, held=frozenset()):
     nf = len(foh_in)
     # ip: [n, m, p, nf, then per FOH input (j, mode, producer unit, element) - the last two
     # are filled in by the compiler - then the block-sparse index of the update (_blocks)];
-    # state: [x, y_plain, previous inputs (nf), started flag]
+    # state: [x, y_plain, previous inputs (nf), steps done (predicted δ = 0 until a delayed input starts)]
     if nx:
         fp_main, blocks = _blocks(np.hstack([a_aug, b_aug, g_aug]))
     else:  # a static group: its outputs all have feedthrough, or it has none

@@ -4,7 +4,9 @@ time into groups (:func:`piezokit.sim.diagram._merge_linear`); this kind is a gr
 The augmented update ``[x; y]⁺ = [A_d; C A_d] x + [B_d; C B_d] u + [G; C G] δ`` (δ: the
 increments of the nf first-order-hold inputs) is one matrix M of n+p rows and n+m+nf columns
 applied to z = [x; u; δ]. The state holds ``[x; y]``, so the output phase
-is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input, then the
+is a copy. ip = [n, m, p, nf, (input, mode, producer, element) per FOH input (mode 1
+predicted: the fourth entry is the steps N of the delay that produces the input, else 0; mode 2
+read ahead from a source: its element), then the
 block-sparse index of the update: rows per block (8 or 16), nb, ptr (nb + 1), kept columns,
 slot of each row]; fp holds, per block, the entries of each kept column
 (:func:`piezokit.sim.diagram._blocks`): the update skips the columns that are exact zeros
@@ -202,10 +204,12 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
             sx[un + j] = sig[np.uint64(in_idx[ui + j])]
         if nf > 0:
             # δ of each first-order-hold input: read ahead (a source's next sample) or predicted
-            # (w_k - w_{k-1}, zero on the first step of a run from rest); the previous inputs
-            # and a started flag live after the augmented state, at x[xo + na:]
+            # (w_k - w_{k-1}, zero on the first step of a run from rest, and for the output of
+            # a delay of N steps on the first N + 1 steps: its first sample is then held as
+            # the undelayed signal's was); the previous inputs and the count of steps done
+            # live after the augmented state, at x[xo + na:]
             xp = np.uint64(xo + na)
-            started = x[xp + np.uint64(nf)] != 0.0
+            done = x[xp + np.uint64(nf)]
             row_next = k + 1 - k0
             for i in range(np.uint64(nf)):
                 e = np.uint64(po + 4) + np.uint64(4) * i
@@ -214,10 +218,11 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
                     sb = np.uint64(ip[e + np.uint64(2)])
                     d = src_data[np.uint64(src_off[sb] + row_next * out_len[sb] + ip[e + np.uint64(3)])] - wj
                 else:
-                    d = wj - x[xp + i] if started else 0.0
+                    d = wj - x[xp + i] if done > ip[e + np.uint64(3)] else 0.0
                     x[xp + i] = wj
                 sx[np.uint64(n + m) + i] = d
-            x[xp + np.uint64(nf)] = 1.0
+            if done < 4.0e15:  # exact in float64 up to 2**53
+                x[xp + np.uint64(nf)] = done + 1.0
         # [x; y]⁺ = M z, block by block into the scratch vector (whole blocks, rows grouped by
         # their pattern), then each of the na rows from its slot
         e0 = po + 4 + 4 * nf
