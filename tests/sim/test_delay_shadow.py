@@ -217,3 +217,115 @@ def test_width_two_delay_on_element_views_is_the_undelayed_shifted():
     for name in ("a", "b"):
         r, y = np.asarray(ref[name]).ravel(), np.asarray(res[name]).ravel()
         np.testing.assert_allclose(y[2:], r[:-2], rtol=0, atol=1e-12 * np.abs(r).max(), err_msg=name)
+
+
+def _offset_chain(delay):
+    """Held samples -> lag -> saturation from 0.5 (a predicted input, 0.5 at rest) -> G1 ->
+    [delay] -> G2."""
+    v = np.random.default_rng(5).standard_normal(300)
+    d = sim.Diagram(1e-6)
+    s = d.add(sim.Source(v, "s"))
+    lag = d.add(sim.LTI(control.ss(control.tf([1.0], [1e-5, 1])), "lag"))
+    sat = d.add(sim.Saturation(0.5, 2.0, "sat"))
+    g1 = d.add(sim.LTI(control.ss(control.tf([1 / 2e4, 1], [1 / 5e7, 1])), "G1"))
+    g2 = d.add(sim.LTI(control.ss(control.tf([4e10], [1, 4e4, 4e10])), "G2"))
+    d.connect(s.output, lag.input)
+    d.connect(lag.output, sat.input)
+    d.connect(sat.output, g1.input)
+    if delay:
+        dl = d.add(sim.Delay(delay, "dl"))
+        d.connect(g1.output, dl.input)
+        d.connect(dl.output, g2.input)
+    else:
+        d.connect(g1.output, g2.input)
+    d.probe(g2.output, "y")
+    return np.asarray(d.build().simulate(299e-6)["y"]).ravel()
+
+
+def test_a_predicted_input_nonzero_at_rest_is_delayed_exactly_from_the_start():
+    """The saturation's output is 0.5 from step 0 and reaches G1 as a predicted ramp, flat on
+    step 0. Its delayed copy, 0 for the first 3 steps, must be flat on its first sample too
+    (a ramp 0.5 -> 1.0 there was an O(dt) error that the loop of the STM case kept)."""
+    ref, y = _offset_chain(0.0), _offset_chain(3e-6)
+    assert np.all(y[:3] == 0.0)
+    np.testing.assert_allclose(y[3:], ref[:-3], rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def _lag(bw_hz, gain=1.0):
+    w = 2 * np.pi * bw_hz
+    return control.ss(control.tf([gain * w], [1.0, w]))
+
+
+def _stm_like_loop(dt, delay=2e-6, bw=None):
+    """One STM axis in normalized units: a PI on the sensed tunnelling current (1 at rest, not
+    zero), the command u = (lead(x̂) + u_b)/G_h with x̂ = G_h v̂ − BW(v̂) and v̂ the amplifier
+    model of u (the eq 16 feedforward of piezokit.cases.stm.model), then [delay] -> amplifier
+    -> Bouc-Wen -> piezo -> gap -> tunnelling -> current sensor. Reference: 1, then 1.2 at
+    300 µs."""
+    from piezokit.hysteresis.bouc_wen import BoucWenParams
+
+    bw = bw or BoucWenParams()
+    gh, a = bw.gain, 2 * np.pi * 4e3
+    d = sim.Diagram(dt)
+    r = d.add(sim.Source(lambda t: np.where(t >= 300e-6, 1.2, 1.0), "r"))
+    err = d.add(sim.Sum("+-", "err"))
+    k = d.add(sim.LTI(control.tf([0.3, 2 * np.pi * 800 / 0.5], [1.0, 0.0]), "K"))
+    s = d.add(sim.Sum("++", "s"))
+    cmd = d.add(sim.Gain(1 / gh, "cmd"))
+    amp_m = d.add(sim.LTI(_lag(4e3), "amp_m"))
+    bw_m = d.add(sim.BoucWen(bw, "bw_m"))
+    ghv = d.add(sim.Gain(gh, "ghv"))
+    xh = d.add(sim.Sum("+-", "xh"))
+    lead = d.add(sim.LTI(control.tf([1 / a, 1], [1 / (10 * a), 1]), "lead"))
+    amp = d.add(sim.LTI(_lag(4e3), "amp"))
+    bwp = d.add(sim.BoucWen(BoucWenParams(), "bw"))
+    pz = d.add(sim.LTI(_lag(10e3, 0.5), "piezo"))
+    d0 = d.add(sim.Source(1.0, "d0"))
+    dist = d.add(sim.Sum("+-", "dist"))
+    tun = d.add(sim.Tunneling(np.e, 1.0, "tun", d_max=10.0))
+    cs = d.add(sim.LTI(_lag(13e3), "sensor"))
+    for src, dst in ((r.output, err.inputs[0]), (cs.output, err.inputs[1]), (err.output, k.input),
+                     (k.output, s.inputs[1]), (lead.output, s.inputs[0]), (s.output, cmd.input),
+                     (cmd.output, amp_m.input), (amp_m.output, bw_m.input), (amp_m.output, ghv.input),
+                     (ghv.output, xh.inputs[0]), (bw_m.output, xh.inputs[1]), (xh.output, lead.input),
+                     (amp.output, bwp.input), (bwp.output, pz.input), (d0.output, dist.inputs[0]),
+                     (pz.output, dist.inputs[1]), (dist.output, tun.input), (tun.output, cs.input)):
+        d.connect(src, dst)
+    if delay:
+        dl = d.add(sim.Delay(delay, "dl"))
+        d.connect(cmd.output, dl.input)
+        d.connect(dl.output, amp.input)
+    else:
+        d.connect(cmd.output, amp.input)
+    d.probe(tun.output, "i")
+    return d.build()
+
+
+def _current(dt, delay=2e-6, duration=1e-3):
+    res = _stm_like_loop(dt, delay).simulate(duration, log_every=round(1e-6 / dt))
+    return np.asarray(res["i"]).ravel()
+
+
+def test_a_delayed_loop_through_a_nonlinear_feedforward_is_second_order():
+    """The case-III first-order term (docs/architecture.md, "Delays fed by a linear group"),
+    on one axis: against dt = 1/32 µs, the largest current error falls by ~4 when dt halves
+    (it fell by ~2: the shadow's first delayed sample of the current was a ramp from 0, an
+    O(dt) error kept by the PI's integrator and by the feedforward loop's pole at s = 0)."""
+    ref = _current(1e-6 / 32)
+    e = [np.abs(_current(h * 1e-6) - ref).max() for h in (1.0, 0.5, 0.25)]
+    assert e[0] < 1e-3 * np.abs(ref - 1.0).max()
+    assert 3.5 < e[0] / e[1] < 5.0 and 3.5 < e[1] / e[2] < 5.0, e
+
+
+def test_the_shadow_copies_the_feedforward_bouc_wen_model_and_follows_its_parameters():
+    """The Bouc-Wen model is driven by the cone and drives it: the shadow gets its own copy
+    (its loop closed as the original's), which follows a new parameter set like a rebuild."""
+    from piezokit.hysteresis.bouc_wen import BoucWenParams
+
+    cd = _stm_like_loop(1e-6)
+    assert "dl__bw_m" in cd.unit_names and "dl__bw" not in cd.unit_names
+    new = BoucWenParams(gamma=0.6, phi=1.5, psi=0.3, gain=1.143)
+    a = cd.with_parameters({"bw_m": new}).simulate(4e-4)
+    b = _stm_like_loop(1e-6, bw=new).simulate(4e-4)
+    assert np.array_equal(a["i"], b["i"])
+    assert not np.array_equal(a["i"], cd.simulate(4e-4)["i"])

@@ -206,8 +206,13 @@ def _shadow_delays(blocks, wires, merged):
     output depends on, back to the group's external inputs), whose external inputs are each
     delayed by T. The shadow merges with the consumers' group and is discretized exactly with
     it; the delays now sit on signals the engine samples anyway (nonlinear outputs, sources,
-    sampled systems), and each keeps the hold rule of the signal it delays. At rest the shadow
-    outputs zero for the first T, as the delay does. Only the linear consumers are rewired;
+    sampled systems), and each keeps the hold rule of the signal it delays; a predicted one
+    starts with δ = 0 on its first delayed sample, as the undelayed input did on step 0
+    (:mod:`piezokit.sim.kinds.lti`), so the shadow is the original shifted by N steps from
+    the start. At rest the shadow outputs zero for the first T, as the delay does. The
+    nonlinear blocks that only the cone drives and that drive the cone (a loop inside the
+    controller side through a nonlinearity) are copied into the shadow
+    (:func:`_inner_nonlinear`). Only the linear consumers are rewired;
     the delay block stays for its probes and its nonlinear consumers (which read samples
     anyway, exact at the steps). Not done when no linear group reads the delay, nor when the
     cone reads a delay's output (a loop through the delay inside one linear cone, a
@@ -279,10 +284,13 @@ def _inner_nonlinear(cone, inputs_of, merged, by_name) -> set[str]:
 
     They close loops inside the controller side through a nonlinearity (the STM
     feedforward: u → amplifier model → Bouc-Wen model → x̂_h → u). The shadow copies them
-    too: the shadow is then the delayed copy of the loop, closed as the original is. Left
-    outside, they are delayed inputs of an open linear cone, whose loop gain can have a pole
-    at s = 0 (the STM compensator's: 1/(1 + s/b) under positive feedback), so that a start-up
-    or round-off difference between the shadow and the original never decays.
+    too, so that it is the delayed copy of that loop, closed as the original is. Left
+    outside, they would be delayed inputs of an open linear cone, whose own loop can be
+    marginal or unstable (the STM compensator's loop gain 1/(1 + s/b) under positive
+    feedback: a pole at s = 0), in which a round-off difference between the shadow and the
+    original does not decay. Only ``hold_rule = "pass"`` blocks are copied (memoryless or
+    rate-independent: under the shadow's zero input of the first T they stay in their
+    initial state, so the copy is the original shifted by T).
     """
     from piezokit.sim.kinds.delay import Delay
 
@@ -295,7 +303,7 @@ def _inner_nonlinear(cone, inputs_of, merged, by_name) -> set[str]:
                       if not merged(src.block) and src.block.name not in inside})
         for e in ext:
             blk, ins = by_name[e], inputs_of.get(e, [])
-            if (isinstance(blk, NonlinearBlock) and not isinstance(blk, Delay) and ins
+            if (isinstance(blk, NonlinearBlock) and blk.hold_rule == "pass" and not isinstance(blk, Delay) and ins
                     and all(src.block.name in inside for _, (src, _) in ins)):
                 copied.add(e)
                 changed = True

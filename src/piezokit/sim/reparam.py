@@ -127,9 +127,10 @@ def _new_blocks(rc: Recipe, overrides) -> dict[str, Block]:
     """Each override as a block (its ``with_parameters``), checked against the compiled one."""
     if not isinstance(overrides, Mapping):
         raise ParameterError(f"overrides: expected a mapping of block name -> new value, got {type(overrides).__name__}")
-    from piezokit.sim.diagram import _Shadow
+    from piezokit.sim.diagram import _Shadow, _copy_block
 
-    derived = {n for n, b in rc.blocks.items() if isinstance(b, _Shadow) or hasattr(b, "shadow_of")}
+    derived = {n for n, b in rc.blocks.items()
+               if isinstance(b, _Shadow) or hasattr(b, "shadow_of") or hasattr(b, "copy_of")}
     out: dict[str, Block] = {}
     for name, value in overrides.items():
         old = rc.blocks.get(name) if isinstance(name, str) and name not in derived else None
@@ -144,6 +145,8 @@ def _new_blocks(rc: Recipe, overrides) -> dict[str, Block]:
         blk = rc.blocks[name]
         if isinstance(blk, _Shadow) and blk.of.name in out:
             out[name] = _Shadow(out[blk.of.name], name)
+        elif getattr(blk, "copy_of", None) in out:
+            out[name] = _copy_block(out[blk.copy_of], name)
         elif getattr(blk, "shadow_of", None) in out:
             new = blk.with_parameters(overrides[blk.shadow_of])
             _check_block(blk, new)
