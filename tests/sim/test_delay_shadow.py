@@ -313,8 +313,8 @@ def test_a_delayed_loop_through_a_nonlinear_feedforward_is_second_order():
     O(dt) error kept by the PI's integrator and by the feedforward loop's pole at s = 0)."""
     ref = _current(1e-6 / 32)
     e = [np.abs(_current(h * 1e-6) - ref).max() for h in (1.0, 0.5, 0.25)]
-    assert e[0] < 1e-3 * np.abs(ref - 1.0).max()
     assert 3.5 < e[0] / e[1] < 5.0 and 3.5 < e[1] / e[2] < 5.0, e
+    assert e[0] < 1e-3 * np.abs(ref - 1.0).max()
 
 
 def test_the_shadow_copies_the_feedforward_bouc_wen_model_and_follows_its_parameters():
