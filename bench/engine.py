@@ -293,7 +293,7 @@ def bench_durations(durations=(0.01, 0.1, 1.0, 10.0)) -> list[dict]:
 
 # --------------------------------------------------------------------------- part 3
 
-def forty_state_loop(sample_rate: float) -> sim.CompiledDiagram:
+def forty_state_loop(sample_rate: float, kernel: str = "auto") -> sim.CompiledDiagram:
     """3-axis plant (18 states: amplifiers, Bouc-Wen x/y, piezo modes, sensors, 4 couplings)
     with a 22-state controller (per axis a PI and a 6th-order Butterworth roll-off; z: 8)."""
     from scipy.signal import butter
@@ -344,7 +344,7 @@ def forty_state_loop(sample_rate: float) -> sim.CompiledDiagram:
         d.probe(pz.output, f"z{i}")
     zero = d.add(sim.Step(0.0, "zero"))
     d.connect(zero.output, refs[2].inputs[2])
-    return d.build()
+    return d.build(kernel=kernel)
 
 
 def bench_forty(rounds: int, duration: float = 0.05) -> dict:

@@ -4,7 +4,9 @@ Each case runs in its own ``valgrind --tool=callgrind --instr-atstart=no`` proce
 run loads the compiled kernel, then instrumentation is switched on (``callgrind_control -i on``)
 for one run of ``--duration`` seconds at 1 us only; instructions per step = total / steps
 (the per-call set-up of ``simulate`` included). Cases: the default loop, the hand loop of
-``bench/engine.py`` doing the same work, and the 40-state loop (analog, 25 kHz digital).
+``bench/engine.py`` doing the same work, and the 40-state loop (analog, 25 kHz digital); each with the generic kernel, and (``-spec``)
+with the kernel specialised to the diagram (vector product of the linear group, the default)
+or (``-scalar``) with its scalar variant (one multiply-add per nonzero entry).
 
 Run: ``PYTHONPATH=src .venv/bin/python bench/engine_instructions.py`` (needs valgrind; about a
 minute per case on a loaded machine). Figures are recorded in docs/benchmarks.md.
@@ -19,7 +21,8 @@ import subprocess
 import sys
 import tempfile
 
-CASES = ("default", "hand", "forty", "forty-digital")
+CASES = ("default", "hand", "forty", "forty-digital", "default-spec", "forty-spec", "forty-digital-spec",
+         "default-scalar", "forty-scalar", "forty-digital-scalar")
 
 
 def _child(case: str, duration: float) -> None:
@@ -40,10 +43,16 @@ def _child(case: str, duration: float) -> None:
         E.run_hand(mats, fp, p, duration)
         toggle("off")
         return
-    if case == "default":
-        m, kw = single_axis.build(single_axis.Scenario()).build(), {}
+    base, _, variant = case.partition("-spec") if "-spec" in case else case.partition("-scalar")
+    kernel = "generic" if case == base else "specialized"
+    if case.endswith("-scalar"):
+        from piezokit.sim.kinds import _specialize
+
+        _specialize.PRODUCT = "scalar"
+    if base == "default":
+        m, kw = single_axis.build(single_axis.Scenario()).build(kernel=kernel), {}
     else:
-        m, kw = E.forty_state_loop(25e3 if case == "forty-digital" else 0.0), dict(log_every=100)
+        m, kw = E.forty_state_loop(25e3 if base == "forty-digital" else 0.0, kernel=kernel), dict(log_every=100)
     m.simulate(1e-3, **kw)
     toggle("on")
     m.simulate(duration, **kw)

@@ -26,6 +26,30 @@ CHUNK = 1 << 16
 _UPDATE_KINDS = frozenset(m.CODE for m in kinds.REGISTRY if hasattr(m, "update"))
 
 
+#: The kernels a compiled diagram can run on (:func:`check_kernel`).
+KERNELS = ("auto", "generic", "specialized")
+#: With ``kernel="auto"``: steps of one structure run by the generic kernel in this process
+#: after which the specialised kernel is generated and compiled (docs/benchmarks.md, Engine).
+AUTO_STEPS = 2_000_000
+_GENERIC_STEPS: dict[str, int] = {}
+
+
+def check_kernel(kernel) -> str:
+    """``kernel`` if it is one of :data:`KERNELS`, else :class:`ParameterError`.
+
+    - ``"generic"``: the one kernel of all diagrams (:mod:`piezokit.sim._kernel`, compiled once);
+    - ``"specialized"``: a kernel generated for this diagram's structure
+      (:mod:`piezokit.sim.kinds._specialize`; compiled on first use of a structure, then cached
+      on disk, so a later process only loads it);
+    - ``"auto"``: the specialised kernel when it is already generated (this process or the disk
+      cache), or once the runs of this structure in this process reach :data:`AUTO_STEPS` steps
+      (the compile then costs less than the generic kernel's extra time); the generic one before.
+    """
+    if not isinstance(kernel, str) or kernel not in KERNELS:
+        raise ParameterError(f"kernel: expected one of {', '.join(repr(k) for k in KERNELS)}, got {kernel!r}")
+    return kernel
+
+
 def _first(k: int, every: int) -> int:
     """First logged step >= k (logged steps are the multiples of ``every``)."""
     return -(-k // every) * every
@@ -123,6 +147,9 @@ class CompiledDiagram:
     #: What :meth:`with_parameters` re-packs from (:class:`piezokit.sim.reparam.Recipe`; set by
     #: :meth:`Diagram.build <piezokit.sim.diagram.Diagram.build>`).
     recipe: object = field(default=None, repr=False, compare=False)
+    #: Which kernel runs it: ``"auto"``, ``"generic"`` or ``"specialized"`` (:func:`kernel_choice`).
+    kernel: str = "auto"
+    _key: list = field(default_factory=list, init=False, repr=False, compare=False)
 
     @classmethod
     def from_units(cls, dt: float, units: list[Unit], probes) -> "CompiledDiagram":
@@ -318,7 +345,7 @@ class CompiledDiagram:
         src_off = np.zeros(len(self.kind), np.int64)
         src_buf = self._source_buffer(srcs, nsteps)
         src_len = np.zeros(len(self.kind), np.int64)
-        from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)
+        run = self._run_function(nsteps)
 
         show = progress
         t_wall = _time.perf_counter()
@@ -331,7 +358,7 @@ class CompiledDiagram:
                 src_data = self._chunk_sources(srcs, k, k1, k_start, src_off, src_len, src_buf)
                 r = _rows(k, k1, every)
                 out = log[row:row + r] if writer is None else log[:r]
-                status, kf, bf = _kernel.run(
+                status, kf, bf = run(
                     k, k1, self.dt, self.order, self.order_upd, self.kind, self.in_off, self.in_len, self.in_idx,
                     self.out_off, self.out_len, self.fp_off, self.fp, self.ip_off, self.ip,
                     self.x_off, x, self.period, src_off, src_data, src_len, sig, self.probe_idx,
@@ -380,6 +407,28 @@ class CompiledDiagram:
         time *= self.dt
         return SimulationResult(time=time, signals=signals, units=units, final_state=final, dt=self.dt,
                                 log_every=every, wall_time=wall)
+
+    def _run_function(self, nsteps: int):
+        """The kernel's ``run`` for a run of ``nsteps`` steps, by :attr:`kernel` (see
+        :func:`kernel_choice`)."""
+        from piezokit.sim.kinds import _specialize
+
+        mode = check_kernel(self.kernel)
+        if mode == "auto":
+            if not self._key:
+                self._key.append(_specialize.structure_key(self))
+            key = self._key[0]
+            done = _GENERIC_STEPS.get(key, 0)
+            if done + nsteps >= AUTO_STEPS or _specialize.available(self):
+                mode = "specialized"
+            else:
+                _GENERIC_STEPS[key] = done + nsteps
+                mode = "generic"
+        if mode == "specialized":
+            return _specialize.kernel(self)
+        from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)
+
+        return _kernel.run
 
     def _sources_for(self, inputs, seed, k_start, nsteps):
         """(unit, block, generator) per source, with this run's overrides, checked for length."""

@@ -107,9 +107,24 @@ class Diagram:
         self._probes.append(Probe(nm, port.block.unit if unit is None else unit, port))
 
     # ------------------------------------------------------------------ build
-    def build(self):
-        """Check, merge and order the diagram; return a :class:`CompiledDiagram`."""
-        from piezokit.sim.compile import CompiledDiagram, Unit
+    def build(self, *, kernel: str = "auto"):
+        """Check, merge and order the diagram; return a :class:`CompiledDiagram`.
+
+        Parameters
+        ----------
+        kernel : {"auto", "generic", "specialized"}
+            The kernel that runs it (:func:`piezokit.sim.compile.check_kernel`): the generic
+            kernel of all diagrams, one generated for this diagram's structure, or ``"auto"``
+            (the specialised one once it is cached or the runs are long enough to pay its
+            compile).
+
+        Returns
+        -------
+        CompiledDiagram
+        """
+        from piezokit.sim.compile import CompiledDiagram, Unit, check_kernel
+
+        check_kernel(kernel)
 
         blocks = list(self._blocks.values())
         if not blocks:
@@ -171,7 +186,8 @@ class Diagram:
         # shadows (a shadow follows its original on with_parameters, see sim/reparam.py)
         recipe = Recipe(dt=self.dt, blocks=by_name, wires=dict(wires), needed=frozenset(needed),
                         held=frozenset(held), units=tuple(units), spans=spans, probes=tuple(probes))
-        return dataclasses.replace(CompiledDiagram.from_units(self.dt, units, probes), recipe=recipe)
+        return dataclasses.replace(CompiledDiagram.from_units(self.dt, units, probes), recipe=recipe,
+                                   kernel=kernel)
 
 
 def _merged(b: Block) -> bool:

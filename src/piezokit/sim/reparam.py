@@ -214,7 +214,7 @@ def with_parameters(cd, overrides):
     for f in _LAYOUT:   # same units, same order: the packing cannot move anything
         if not np.array_equal(getattr(out, f), getattr(cd, f)):  # pragma: no cover - a packing bug
             raise DiagramError(f"with_parameters: internal error, the re-packed diagram moved {f}")
-    return dataclasses.replace(out, recipe=recipe)
+    return dataclasses.replace(out, recipe=recipe, kernel=cd.kernel)
 
 
 #: Arrays of the schedule and the signal/state layout, equal before and after a re-pack.
