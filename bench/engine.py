@@ -192,7 +192,8 @@ def _timed(fn):
 def bench_default(rounds: int) -> dict:
     sc = single_axis.Scenario()
     p = _loop_params(sc)
-    model = single_axis.build(sc).build()
+    model = single_axis.build(sc).build(kernel="generic")
+    spec = single_axis.build(sc).build(kernel="specialized")
     t = np.arange(int(round(DURATION / DT)) + 1) * DT
     z_ref = solve_reference(p, t)
     rng = np.ptp(z_ref)
@@ -204,6 +205,7 @@ def bench_default(rounds: int) -> dict:
     r_fun = lambda tt: p["r_amp"] * single_axis.triangle(np.array([tt]), p["rate"])[0]  # noqa: E731
     # warm-up (compile or load from cache)
     model.simulate(1e-3)
+    spec.simulate(1e-3)
     for h in mats:
         run_hand(mats[h], fp, p, 1e-3)
 
@@ -218,6 +220,7 @@ def bench_default(rounds: int) -> dict:
 
     runs = {
         "piezokit": lambda: model.simulate(DURATION)["z_p"],
+        "piezokit, kernel specialised to the diagram": lambda: spec.simulate(DURATION)["z_p"],
         "hand numba loop (same algorithm, same sources and logging)": lambda: run_hand(mats["foh"], fp, p,
                                                                                         DURATION)[:, 5],
         "hand numba loop, ZOH only (first order)": lambda: run_hand(mats["zoh"], fp, p, DURATION)[:, 5],
@@ -234,7 +237,9 @@ def bench_default(rounds: int) -> dict:
             ref = z_ref if len(zz) == len(t) else z_ref501
             errs[name] = float(np.abs(zz - ref).max() / rng)
     med = {k: float(np.median(v)) for k, v in times.items()}
-    return dict(steps=len(t), rounds=rounds, median_s=med, err=errs, ratio={k: med[k] / med["piezokit"] for k in med})
+    hand = "hand numba loop (same algorithm, same sources and logging)"
+    return dict(steps=len(t), rounds=rounds, median_s=med, err=errs, ratio={k: med[k] / med["piezokit"] for k in med},
+                vs_hand={k: med[k] / med[hand] for k in ("piezokit", "piezokit, kernel specialised to the diagram")})
 
 
 def _python_control_loop(sc: single_axis.Scenario) -> control.InterconnectedSystem:
@@ -266,8 +271,8 @@ def _python_control_loop(sc: single_axis.Scenario) -> control.InterconnectedSyst
 
 def _duration_child(duration: float, stream: bool) -> None:
     sc = single_axis.Scenario()
-    m = single_axis.build(sc).build()
-    m.simulate(1e-3)
+    m = single_axis.build(sc).build(kernel="specialized")
+    m.simulate(1e-3)  # loads (or compiles) the kernel outside the timing
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.process_time()
         if stream:
@@ -348,7 +353,7 @@ def forty_state_loop(sample_rate: float, kernel: str = "auto") -> sim.CompiledDi
 
 
 def bench_forty(rounds: int, duration: float = 0.05) -> dict:
-    models = {fs: forty_state_loop(fs) for fs in (0.0, 25e3)}
+    models = {(fs, kn): forty_state_loop(fs, kn) for fs in (0.0, 25e3) for kn in ("generic", "specialized")}
     cpu = {fs: [] for fs in models}
     for m in models.values():
         m.simulate(1e-3)
@@ -357,7 +362,8 @@ def bench_forty(rounds: int, duration: float = 0.05) -> dict:
             t0 = time.process_time()
             m.simulate(duration, log_every=100)
             cpu[fs].append(time.process_time() - t0)
-    n_states = models[0.0].n_linear_states + int(np.count_nonzero(models[0.0].kind == sim.kinds.BOUC_WEN))
+    m0 = models[(0.0, "generic")]
+    n_states = m0.n_linear_states + int(np.count_nonzero(m0.kind == sim.kinds.BOUC_WEN))
     return {fs: dict(states=n_states, cpu_s=float(np.median(v)), rt_factor=duration / float(np.median(v)),
                      ns_per_step=float(np.median(v)) / (duration / 1e-6) * 1e9) for fs, v in cpu.items()}
 
@@ -378,6 +384,8 @@ def main() -> None:
     print(f"{'run':64s} {'wall':>10s} {'vs piezokit':>12s} {'error':>9s}")
     for k, v in r["median_s"].items():
         print(f"{k:64s} {v * 1e3:8.1f} ms {r['ratio'][k]:11.2f}x {r['err'][k]:9.1e}")
+    for k, v in r["vs_hand"].items():
+        print(f"{k} / hand numba loop: {v:.2f}x")
     if not args.skip_durations:
         print("== duration scaling (default loop, 7 full-rate probes; CPU ns/step, peak RSS; one subprocess each)")
         print(f"{'duration':>9s} {'memory ns/step':>15s} {'peak MB':>8s} {'stream ns/step':>15s} {'peak MB':>8s}")
@@ -386,10 +394,10 @@ def main() -> None:
             print(f"{row['duration']:8.2f}s {m['ns_per_step']:15.0f} {m['peak_rss_mb']:8.0f} "
                   f"{s['ns_per_step']:15.0f} {s['peak_rss_mb']:8.0f}")
     f = bench_forty(args.rounds)
-    for fs, label in ((0.0, "analog controller (one merged linear group + 2 Bouc-Wen)"),
-                      (25e3, "digital controller at 25 kHz")):
-        x = f[fs]
-        print(f"== {x['states']}-state loop, {label}: {x['rt_factor']:.2f}x real time (CPU), "
+    for (fs, kn), x in f.items():
+        label = "analog controller (one merged linear group + 2 Bouc-Wen)" if fs == 0.0 else \
+            "digital controller at 25 kHz"
+        print(f"== {x['states']}-state loop, {label}, {kn} kernel: {x['rt_factor']:.2f}x real time (CPU), "
               f"{x['ns_per_step']:.0f} ns/step")
 
 

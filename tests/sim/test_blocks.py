@@ -6,6 +6,9 @@ import pytest
 from piezokit import sim
 from piezokit.hysteresis import BoucWenParams, simulate_bouc_wen
 
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
+
 
 def _through(block, values, dt=1e-3):
     d = sim.Diagram(dt)

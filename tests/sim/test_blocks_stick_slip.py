@@ -7,6 +7,9 @@ from piezokit import sim
 from piezokit.dynamics import LuGreParams, simulate_slider
 from piezokit.errors import DiagramError, ParameterError
 
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
+
 
 def _run(blocks_inputs, block, dt=1e-5, n=400):
     d = sim.Diagram(dt)

@@ -7,6 +7,9 @@ import pytest
 from piezokit import dynamics as dyn
 from piezokit import sim
 
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
+
 
 def _open_loop(sys, dt, duration, amplitude=1.0):
     d = sim.Diagram(dt)

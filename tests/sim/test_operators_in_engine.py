@@ -7,6 +7,9 @@ from piezokit import hysteresis as H
 from piezokit import sim
 from piezokit.errors import ParameterError
 
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
+
 DT = 1e-4
 T = np.arange(0, 0.2 + DT / 2, DT)
 U = 30 * np.sin(2 * np.pi * 10 * T) * np.exp(-3 * T) + 5 * np.sin(2 * np.pi * 37 * T)

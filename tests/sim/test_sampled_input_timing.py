@@ -14,6 +14,9 @@ import pytest
 
 from piezokit import sim
 
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
+
 
 def _sampled_unit_delay(d_term: float, via_group: bool) -> np.ndarray:
     n = 20

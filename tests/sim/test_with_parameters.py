@@ -19,6 +19,9 @@ from piezokit import sim
 from piezokit.cases import single_axis
 from piezokit.errors import ParameterError
 
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
+
 
 def _same_run(a, b, duration, seed=3):
     ra, rb = a.simulate(duration, seed=seed), b.simulate(duration, seed=seed)

@@ -30,7 +30,7 @@ _UPDATE_KINDS = frozenset(m.CODE for m in kinds.REGISTRY if hasattr(m, "update")
 KERNELS = ("auto", "generic", "specialized")
 #: With ``kernel="auto"``: steps of one structure run by the generic kernel in this process
 #: after which the specialised kernel is generated and compiled (docs/benchmarks.md, Engine).
-AUTO_STEPS = 2_000_000
+AUTO_STEPS = 10_000_000
 _GENERIC_STEPS: dict[str, int] = {}
 
 

@@ -81,42 +81,43 @@ def structure(cd, b: int) -> list:
 
 
 # --------------------------------------------------------------------------- the vector product
-def vector_product(xo: int, accs: tuple, zsrc: tuple, stores: tuple):
+def vector_product(xo: int, naccs: int, steps: tuple, zsrc: tuple, stores: tuple):
     """An intrinsic ``f(fp, x, sig, sx)`` that computes one group's update for a fixed layout.
 
     Parameters
     ----------
     xo : int
         Offset of the group's state in ``x``.
-    accs : tuple of tuple of (int, int)
-        Per 4-row accumulator, its terms in summation order: (offset in ``fp`` of the 4
-        contiguous entries, column of z).
+    naccs : int
+        Number of 4-row accumulators (4-row slices of the blocks).
+    steps : tuple of (int, tuple of (int, int))
+        In order, per kept column of a block: its column c of z and the (accumulator, offset
+        in ``fp`` of the 4 contiguous entries) it adds to. Each accumulator thus sums its
+        terms in ascending column order; going block by block, column by column, only one
+        broadcast and the block's accumulators are live (the 16 vector registers suffice).
     zsrc : tuple of (int, int, int)
         (column, array, index) of every column read: array 0 = ``x``, 1 = ``sig``, 2 = ``sx``.
     stores : tuple of (int, int, int)
         (accumulator, lane, row): ``x[xo + row]`` = lane of the accumulator; an accumulator
-        without terms stores +0.0.
+        without terms stores +0.0. The stores follow every load (they overwrite x).
     """
+    where = {col: (arr, idx) for col, arr, idx in zsrc}
 
     def typer(typingctx, fp, x, sig, sx):
         def codegen(context, builder, signature, args):
             ptrs = [context.make_array(t)(context, builder, v).data for t, v in zip(signature.args, args)]
             fptr, arrs = ptrs[0], ptrs[1:]
-            z = {}
-            for col, arr, idx in zsrc:  # every z first: the stores below overwrite x
-                z[col] = builder.load(builder.gep(arrs[arr], [_I64(idx)]))
             undef = ir.Constant(_VEC, ir.Undefined)
             bcast = ir.Constant(ir.VectorType(_I32, 4), [0] * 4)
-            splat = {c: builder.shuffle_vector(builder.insert_element(undef, v, _I32(0)), undef, bcast)
-                     for c, v in z.items()}
-            vals = []
-            for terms in accs:
-                acc = None
-                for off, col in terms:
+            vals = [None] * naccs
+            for col, terms in steps:
+                arr, idx = where[col]
+                z = builder.load(builder.gep(arrs[arr], [_I64(idx)]))
+                zc = builder.shuffle_vector(builder.insert_element(undef, z, _I32(0)), undef, bcast)
+                for a, off in terms:
                     p = builder.bitcast(builder.gep(fptr, [_I64(off)]), _VEC.as_pointer())
-                    prod = builder.fmul(builder.load(p, align=8), splat[col])
-                    acc = prod if acc is None else builder.fadd(acc, prod)
-                vals.append(acc)
+                    prod = builder.fmul(builder.load(p, align=8), zc)
+                    vals[a] = prod if vals[a] is None else builder.fadd(vals[a], prod)
             for a, lane, row in stores:
                 v = _F64(0.0) if vals[a] is None else builder.extract_element(vals[a], _I32(lane))
                 builder.store(v, builder.gep(arrs[0], [_I64(xo + row)]))
@@ -128,26 +129,25 @@ def vector_product(xo: int, accs: tuple, zsrc: tuple, stores: tuple):
 
 
 def _plan(g: dict, zsrc_of) -> tuple:
-    """(accs, zsrc, stores) of :func:`vector_product` for group layout ``g``."""
+    """(naccs, steps, zsrc, stores) of :func:`vector_product` for group layout ``g``."""
     rows, fo, vals = g["rows"], g["fo"], g["vals"]
-    accs, stores, used = [], [], set()
+    nvec = rows // 4
+    steps, stores, used = [], [], set()
     row_of = {s: r for r, s in enumerate(g["slot"])}
     for blk in range(g["nb"]):
-        for v in range(rows // 4):
-            terms = []
-            for t in range(g["ptr"][blk], g["ptr"][blk + 1]):
-                off = rows * t + 4 * v
-                if np.any(vals[off: off + 4] != 0.0):
-                    terms.append((fo + off, g["cols"][t]))
-                    used.add(g["cols"][t])
-            a = len(accs)
-            accs.append(tuple(terms))
+        for t in range(g["ptr"][blk], g["ptr"][blk + 1]):
+            terms = tuple((blk * nvec + v, fo + rows * t + 4 * v) for v in range(nvec)
+                          if np.any(vals[rows * t + 4 * v: rows * t + 4 * v + 4] != 0.0))
+            if terms:
+                steps.append((g["cols"][t], terms))
+                used.add(g["cols"][t])
+        for v in range(nvec):
             for lane in range(4):
                 s = blk * rows + 4 * v + lane
                 if s in row_of:
-                    stores.append((a, lane, row_of[s]))
+                    stores.append((blk * nvec + v, lane, row_of[s]))
     zsrc = tuple(zsrc_of(c) for c in sorted(used))
-    return tuple(accs), zsrc, tuple(stores)
+    return g["nb"] * nvec, tuple(steps), zsrc, tuple(stores)
 
 
 # --------------------------------------------------------------------------- emitters
@@ -197,8 +197,8 @@ def _lti_update(cd, b, ind, product, defs) -> str:
 
     if product == "vector":
         lines = _foh_code(cd, b, g, ind, lambda i, e: f"{ind}sx[{i}] = {e}\n")
-        accs, zsrc, stores = _plan(g, zsrc_of)
-        defs.append(f"_P{b} = _sl.vector_product({xo}, {accs!r}, {zsrc!r}, {stores!r})")
+        naccs, steps, zsrc, stores = _plan(g, zsrc_of)
+        defs.append(f"_P{b} = _sl.vector_product({xo}, {naccs}, {steps!r}, {zsrc!r}, {stores!r})")
         lines.append(f"{ind}_P{b}(fp, x, sig, sx)\n")
         return "".join(lines)
     lines = _foh_code(cd, b, g, ind, lambda i, e: f"{ind}d_{b}_{i} = {e}\n")
