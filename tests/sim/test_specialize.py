@@ -237,4 +237,8 @@ def test_auto_switches_after_enough_steps(tmp_path, monkeypatch):
     assert cd._run_function(150) is _kernel.run      # 450
     assert cd._run_function(100) is not _kernel.run  # 550 >= 500: generated and compiled
     assert S.available(cd)
-    assert cd.with_parameters({"g": np.array([[1.0, 0.5]])})._run_function(1) is not _kernel.run
+    spec = cd._run_function(1)
+    # a sweep: one compiled diagram, new values per sample, same zero pattern -> the same kernel
+    for v in (0.5, -2.0, 3e-3):
+        assert cd.with_parameters({"g": np.array([[1.0, v]])})._run_function(10) is spec
+    assert len(list(tmp_path.glob("k_*.py"))) == 1

@@ -44,6 +44,21 @@ def check_kernel(kernel) -> str:
     - ``"auto"``: the specialised kernel when it is already generated (this process or the disk
       cache), or once the runs of this structure in this process reach :data:`AUTO_STEPS` steps
       (the compile then costs less than the generic kernel's extra time); the generic one before.
+
+    Parameters
+    ----------
+    kernel : str
+        One of ``"auto"``, ``"generic"``, ``"specialized"``.
+
+    Returns
+    -------
+    str
+        ``kernel``.
+
+    Raises
+    ------
+    ParameterError
+        Any other value.
     """
     if not isinstance(kernel, str) or kernel not in KERNELS:
         raise ParameterError(f"kernel: expected one of {', '.join(repr(k) for k in KERNELS)}, got {kernel!r}")
