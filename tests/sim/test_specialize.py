@@ -242,3 +242,17 @@ def test_auto_switches_after_enough_steps(tmp_path, monkeypatch):
     for v in (0.5, -2.0, 3e-3):
         assert cd.with_parameters({"g": np.array([[1.0, v]])})._run_function(10) is spec
     assert len(list(tmp_path.glob("k_*.py"))) == 1
+
+
+def test_auto_stays_generic_without_a_writable_cache(tmp_path, monkeypatch):
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    monkeypatch.setenv(S.CACHE_ENV, str(blocked / "kernels"))   # under a file: cannot be created
+    monkeypatch.setattr(C, "AUTO_STEPS", 1)
+    monkeypatch.setattr(C, "_GENERIC_STEPS", {})
+    from piezokit.sim import _kernel
+
+    cd = dataclasses.replace(_gain_loop(0.375, lambda lo, hi, name: sim.Quantizer(0.01, name)), kernel="auto")
+    assert cd._run_function(10) is _kernel.run
+    with pytest.raises(OSError):
+        dataclasses.replace(cd, kernel="specialized")._run_function(10)

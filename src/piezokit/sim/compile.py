@@ -43,7 +43,8 @@ def check_kernel(kernel) -> str:
       on disk, so a later process only loads it);
     - ``"auto"``: the specialised kernel when it is already generated (this process or the disk
       cache), or once the runs of this structure in this process reach :data:`AUTO_STEPS` steps
-      (the compile then costs less than the generic kernel's extra time); the generic one before.
+      (the compile then costs less than the generic kernel's extra time); the generic one before,
+      and if the kernel cache cannot be written.
 
     Parameters
     ----------
@@ -434,11 +435,14 @@ class CompiledDiagram:
                 self._key.append(_specialize.structure_key(self))
             key = self._key[0]
             done = _GENERIC_STEPS.get(key, 0)
-            if done + nsteps >= AUTO_STEPS or _specialize.available(self):
-                mode = "specialized"
-            else:
+            if done >= 0 and (done + nsteps >= AUTO_STEPS or _specialize.available(self)):
+                try:
+                    return _specialize.kernel(self)
+                except OSError:  # no writable kernel cache: stay generic for this structure
+                    _GENERIC_STEPS[key] = -1
+            elif done >= 0:
                 _GENERIC_STEPS[key] = done + nsteps
-                mode = "generic"
+            mode = "generic"
         if mode == "specialized":
             return _specialize.kernel(self)
         from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)
