@@ -430,21 +430,21 @@ class CompiledDiagram:
         from piezokit.sim.kinds import _specialize
 
         mode = check_kernel(self.kernel)
+        if mode != "generic" and not self._key:  # the structure's hash, once per compiled diagram
+            self._key.append(_specialize.structure_key(self))
+        key = self._key[0] if self._key else None
         if mode == "auto":
-            if not self._key:
-                self._key.append(_specialize.structure_key(self))
-            key = self._key[0]
             done = _GENERIC_STEPS.get(key, 0)
-            if done >= 0 and (done + nsteps >= AUTO_STEPS or _specialize.available(self)):
+            if done >= 0 and (done + nsteps >= AUTO_STEPS or _specialize.available(self, key=key)):
                 try:
-                    return _specialize.kernel(self)
+                    return _specialize.kernel(self, key=key)
                 except OSError:  # no writable kernel cache: stay generic for this structure
                     _GENERIC_STEPS[key] = -1
             elif done >= 0:
                 _GENERIC_STEPS[key] = done + nsteps
             mode = "generic"
         if mode == "specialized":
-            return _specialize.kernel(self)
+            return _specialize.kernel(self, key=key)
         from piezokit.sim import _kernel  # generated from the kinds registry (see sim.kinds)
 
         return _kernel.run

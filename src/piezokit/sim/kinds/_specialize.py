@@ -205,9 +205,10 @@ def kernel_source(cd, product: str | None = None) -> str:
     return body
 
 
-def kernel_file(cd, product: str | None = None) -> tuple[Path, bool]:
-    """Path of ``cd``'s specialised kernel source, and whether it was written by this call."""
-    key = structure_key(cd, product)
+def kernel_file(cd, product: str | None = None, key: str | None = None) -> tuple[Path, bool]:
+    """Path of ``cd``'s specialised kernel source, and whether it was written by this call
+    (``key``: its :func:`structure_key` for ``product``, if known)."""
+    key = key or structure_key(cd, product)
     path = cache_dir() / f"k_{key}.py"
     if path.exists():
         return path, False
@@ -218,23 +219,24 @@ def kernel_file(cd, product: str | None = None) -> tuple[Path, bool]:
     return path, True
 
 
-def available(cd, product: str | None = None) -> bool:
+def available(cd, product: str | None = None, key: str | None = None) -> bool:
     """True if ``cd``'s specialised kernel is loaded in this process or its source is cached on
     disk (then numba's cache holds the machine code, unless a compile was interrupted)."""
-    key = structure_key(cd, product)
+    key = key or structure_key(cd, product)
     return key in _loaded or (cache_dir() / f"k_{key}.py").exists()
 
 
-def kernel(cd, product: str | None = None):
-    """The specialised ``run`` of compiled diagram ``cd`` (generated, imported, compiled on first use)."""
-    key = structure_key(cd, product)
+def kernel(cd, product: str | None = None, key: str | None = None):
+    """The specialised ``run`` of compiled diagram ``cd`` (generated, imported, compiled on
+    first use); ``key``: its :func:`structure_key` for ``product``, if known."""
+    key = key or structure_key(cd, product)
     fn = _loaded.get(key)
     if fn is not None:
         return fn
     with _lock:
         fn = _loaded.get(key)
         if fn is None:
-            path, _ = kernel_file(cd, product)
+            path, _ = kernel_file(cd, product, key)
             name = f"piezokit_kernel_{key}"
             spec = importlib.util.spec_from_file_location(name, path)
             mod = importlib.util.module_from_spec(spec)
