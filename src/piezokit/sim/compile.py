@@ -163,7 +163,7 @@ class CompiledDiagram:
     #: What :meth:`with_parameters` re-packs from (:class:`piezokit.sim.reparam.Recipe`; set by
     #: :meth:`Diagram.build <piezokit.sim.diagram.Diagram.build>`).
     recipe: object = field(default=None, repr=False, compare=False)
-    #: Which kernel runs it: ``"auto"``, ``"generic"`` or ``"specialized"`` (:func:`kernel_choice`).
+    #: Which kernel runs it: ``"auto"``, ``"generic"`` or ``"specialized"`` (:func:`check_kernel`).
     kernel: str = "auto"
     _key: list = field(default_factory=list, init=False, repr=False, compare=False)
 
@@ -426,7 +426,7 @@ class CompiledDiagram:
 
     def _run_function(self, nsteps: int):
         """The kernel's ``run`` for a run of ``nsteps`` steps, by :attr:`kernel` (see
-        :func:`kernel_choice`)."""
+        :func:`check_kernel`)."""
         from piezokit.sim.kinds import _specialize
 
         mode = check_kernel(self.kernel)
