@@ -3,8 +3,12 @@
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import pytest
 
 from piezokit.cases import single_axis
+
+# every test here runs on the generic and on the specialised kernel (tests/sim/conftest.py)
+pytestmark = pytest.mark.usefixtures("engine_kernel")
 
 
 def test_threads_run_independent_simulations():
