@@ -256,7 +256,7 @@ def _lag(bw_hz, gain=1.0):
     return control.ss(control.tf([gain * w], [1.0, w]))
 
 
-def _stm_like_loop(dt, delay=2e-6, bw=None):
+def _stm_like_loop(dt, delay=2e-6, bw=None, kernel="auto"):
     """One STM axis in normalized units: a PI on the sensed tunnelling current (1 at rest, not
     zero), the command u = (lead(x̂) + u_b)/G_h with x̂ = G_h v̂ − BW(v̂) and v̂ the amplifier
     model of u (the eq 16 feedforward of piezokit.cases.stm.model), then [delay] -> amplifier
@@ -298,7 +298,7 @@ def _stm_like_loop(dt, delay=2e-6, bw=None):
     else:
         d.connect(cmd.output, amp.input)
     d.probe(tun.output, "i")
-    return d.build()
+    return d.build(kernel=kernel)
 
 
 def _current(dt, delay=2e-6, duration=1e-3):
@@ -315,6 +315,15 @@ def test_a_delayed_loop_through_a_nonlinear_feedforward_is_second_order():
     e = [np.abs(_current(h * 1e-6) - ref).max() for h in (1.0, 0.5, 0.25)]
     assert 3.5 < e[0] / e[1] < 5.0 and 3.5 < e[1] / e[2] < 5.0, e
     assert e[0] < 1e-3 * np.abs(ref - 1.0).max()
+
+
+def test_the_specialised_kernel_keeps_the_delayed_start_up_rule():
+    """The kernel specialised to the diagram emits its own first-order-hold code
+    (kinds/_specialize_linear.py): it must hold a delayed predicted input flat for its first
+    N + 1 steps as the generic kernel does (bit for bit)."""
+    runs = [np.asarray(_stm_like_loop(1e-6, kernel=kn).simulate(4e-4)["i"]).ravel()
+            for kn in ("generic", "specialized")]
+    np.testing.assert_array_equal(runs[0], runs[1])
 
 
 def test_the_shadow_copies_the_feedforward_bouc_wen_model_and_follows_its_parameters():

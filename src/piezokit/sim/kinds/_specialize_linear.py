@@ -165,7 +165,10 @@ def _foh_code(cd, b, g, ind, dst) -> list[str]:
     nf = g["nf"]
     lines = []
     if any(mode != 2 for _, mode, _, _ in g["foh"]):
-        lines.append(f"{ind}started_{b} = x[{xp + nf}] != 0.0\n")
+        # steps done (see kinds.lti.update): a predicted input fed by a delay of N steps keeps
+        # delta = 0 for its first N + 1 steps; N is read from ip (a delay's length is a parameter)
+        lines.append(f"{ind}done_{b} = x[{xp + nf}]\n")
+    po = int(cd.ip_off[b])
     for i, (inp, mode, sb, el) in enumerate(g["foh"]):
         w = f"sig[{int(cd.in_idx[io + inp])}]"
         if mode == 2:
@@ -174,10 +177,12 @@ def _foh_code(cd, b, g, ind, dst) -> list[str]:
             lines.append(dst(i, expr))
         else:
             lines.append(f"{ind}w_{b}_{i} = {w}\n")
-            lines.append(dst(i, f"w_{b}_{i} - x[{xp + i}] if started_{b} else 0.0"))
+            lines.append(dst(i, f"w_{b}_{i} - x[{xp + i}] if done_{b} > ip[{po + 4 + 4 * i + 3}] else 0.0"))
             lines.append(f"{ind}x[{xp + i}] = w_{b}_{i}\n")
     if nf:
-        lines.append(f"{ind}x[{xp + nf}] = 1.0\n")
+        lines.append(f"{ind}if done_{b} < 4.0e15:\n{ind}    x[{xp + nf}] = done_{b} + 1.0\n"
+                     if any(mode != 2 for _, mode, _, _ in g["foh"]) else
+                     f"{ind}if x[{xp + nf}] < 4.0e15:\n{ind}    x[{xp + nf}] += 1.0\n")
     return lines
 
 
