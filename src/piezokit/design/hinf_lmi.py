@@ -94,6 +94,15 @@ class LmiOptions:
         the plant's fastest pole (|λ|, rad/s) is rejected like one that misses its level (the
         singular problem's controllers have poles that grow without bound as γ → γ*; this is
         the bound on them).
+    continuation_step : float
+        Continuation: the first trial below the lowest certified level γ_c is step·γ_c; a
+        trial without certificate replaces step by √step.
+    certificate_iterations : int
+        Continuation: Clarabel's iteration cap for one certificate program. The certificates
+        of seed 000 took 17-58 iterations; a level without one runs to the cap (0.16 s CPU per
+        iteration on the 22-state MIMO plant), so the cap is most of the cost of a miss.
+    stage2_iterations : int
+        Continuation: iteration cap of the strictness program (stage 2a) at a fixed level.
     """
 
     bound: float = 1e6
@@ -102,9 +111,12 @@ class LmiOptions:
     solver_time_limit: float = 300.0
     continuation: bool = False
     margin: float = 1e-5
-    continuation_tol: float = 0.03
+    continuation_tol: float = 0.1
     max_programs: int = 30
     pole_factor: float = 1000.0
+    continuation_step: float = 0.3
+    certificate_iterations: int = 80
+    stage2_iterations: int = 150
 
     def __post_init__(self):
         V.positive("bound", self.bound)
@@ -119,6 +131,11 @@ class LmiOptions:
                                  f"got {self.continuation_tol!r}")
         V.integer("max_programs", self.max_programs, minimum=1)
         V.positive("pole_factor", self.pole_factor)
+        if not 0.0 < self.continuation_step < 1.0:
+            raise ParameterError(f"continuation_step: expected a value in (0, 1), "
+                                 f"got {self.continuation_step!r}")
+        V.integer("certificate_iterations", self.certificate_iterations, minimum=5)
+        V.integer("stage2_iterations", self.stage2_iterations, minimum=5)
 
 
 @dataclass(frozen=True)
@@ -286,12 +303,17 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
         backoff = opts.backoff
         while True:
             level = (1.0 + backoff) * max(base, 1e-12)
-            for variant in (_controller_fixed, _controller_at):
+            known = _certificate_margin(cp, level, parts, dt, sigma) if sigma is not None else None
+            variants = [(_controller_fixed, {})]
+            if known is not None:
+                variants.insert(0, (_controller_fixed, {"known": known}))
+            variants.append((_controller_at, {}))
+            for variant, extra in variants:
                 try:
                     R = cp.Variable((n, n), symmetric=True)
                     S = cp.Variable((n, n), symmetric=True)
                     kk, av, kappa, st = variant(cp, level, opts, *parts, dt, R, S, np.eye(n), n,
-                                                ncon, nmeas, m1, p1, bnd, sigma)
+                                                ncon, nmeas, m1, p1, bnd, sigma, **extra)
                     verdict = verify(kk, level)
                 except SynthesisError as exc:
                     verdict = str(exc)
@@ -306,6 +328,19 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
             backoff = min(0.5, backoff * 10.0)
     raise SynthesisError(f"LMI: no verified controller at levels up to {level:.6g} "
                          f"(base level {certs[-1][0]:.6g}); last: {verdict}")
+
+
+def _certificate_margin(cp, level, parts, dt, sigma):
+    """Half the strictness of (R, S) = (Σ, Σ) in the projected inequalities at ``level``, or
+    None when that point is not a certificate (inequality not negative definite, or Σ < 1:
+    the coupling [[Σ, I], [I, Σ]] ⪰ 0 fails)."""
+    if sigma is None or np.min(sigma) < 1.0:
+        return None
+    sig = np.diag(np.asarray(sigma, dtype=float))
+    lr, ls = _projected_lmis(cp, sig, sig, level, *parts, dt)
+    worst = max(np.linalg.eigvalsh(_sym(np.asarray(lr.value))).max(),
+                np.linalg.eigvalsh(_sym(np.asarray(ls.value))).max())
+    return 0.5 * float(-worst) if worst < 0 else None
 
 
 def _stage1_minimize(cp, a, b, c, d, nmeas, ncon, dt, opts, statuses):
@@ -366,7 +401,8 @@ def _certificate(cp, level, a, b, c, d, nmeas, ncon, dt, opts, bnd):
         # iterations cost 45 s CPU on the 22-state seed 000 MIMO plant); the certificates of
         # seed 000 took 17-55 iterations, except x at 1.2235 (> 200: lost at this limit, the
         # verified controller, built at the next certificate 1.319, is the same)
-        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}", max_iter=200)
+        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}",
+                        max_iter=opts.certificate_iterations)
     except SynthesisError as exc:
         return None, str(exc)
     if R.value is None or S.value is None:
@@ -432,7 +468,7 @@ def _continuation(cp, a, b, c, d, nmeas, ncon, dt, opts, gamma1, bnd, statuses, 
         raise SynthesisError(f"LMI continuation: no certificate at levels up to {path[-1][0]:.6g}; "
                              f"last: {path[-1][1]}")
     statuses.append(f"continuation start {certs[0][0]:.6g}")
-    q = 0.3
+    q = opts.continuation_step
     while programs < opts.max_programs and q < 1.0 - opts.continuation_tol:
         programs += 1
         level = certs[-1][0] * q
@@ -508,7 +544,7 @@ def _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, stage: str):
 
 
 def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
-                      nmeas, m1, p1, bnd, sigma=None):
+                      nmeas, m1, p1, bnd, sigma=None, known=None):
     """Stages 2a, 2b, 3 at a fixed level: (R, S) most strictly feasible, then with the
     largest coupling margin, then the minimal-norm controller for that fixed (R, S)."""
     statuses = []
@@ -523,8 +559,16 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
     cons = [lr << -eps * np.eye(lr.shape[0]), ls << -eps * np.eye(ls.shape[0]),
             cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In, eps <= cap]
     prob = cp.Problem(cp.Maximize(eps), cons)
-    statuses.append(_solve(prob, opts, f"stage 2a (strictness at gamma = {level:.6g})"))
-    ev = 0.5 * float(eps.value)
+    max_iter = opts.stage2_iterations if opts.continuation else 400
+    if known is not None:
+        # the certificate (R, S) = (Σ, Σ) of these coordinates is strictly feasible at this
+        # level: its re-evaluated margin replaces the strictness program
+        ev = known
+        statuses.append(f"stage 2a skipped (certificate margin {2 * ev:.3g})")
+    else:
+        statuses.append(_solve(prob, opts, f"stage 2a (strictness at gamma = {level:.6g})",
+                               max_iter=max_iter))
+        ev = 0.5 * float(eps.value)
     if not ev > 0:
         raise SynthesisError(f"LMI stage 2a: no strictly feasible (R, S) at gamma = {level:.6g} "
                              f"(margin {2 * ev:.3g})")
