@@ -185,6 +185,35 @@ def test_certificate_is_checked_on_the_numbers(k):
     assert L._certificate(cp, low, a, b, c, d, 1, 1, 0.0, opts, 1e6)[0] is None
 
 
+@pytest.mark.parametrize("k", [0, 2, 4])
+def test_certificate_margin_of_the_rebalanced_point(k):
+    """Stage 2a is skipped only when (Σ, Σ) of the re-balanced coordinates is strictly feasible
+    at the level: the margin used equals half the independent numpy evaluation, and a point
+    that is not a certificate (Σ < 1, or a level below the certificate's) gives None."""
+    import cvxpy as cp
+
+    from piezokit.design import hinf_lmi as L
+
+    P = singular_problem(k)
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (P.A, P.B, P.C, P.D))
+    d = d.copy()
+    d[2:, 2:] = 0.0
+    opts = LmiOptions(continuation=True)
+    level = 2.0 * hinf_synthesis(P, 1, 1, method="lmi").gamma
+    cert, why = L._certificate(cp, level, a, b, c, d, 1, 1, 0.0, opts, 1e6)
+    assert cert is not None, why
+    at, bt, ct, _, sigma = L._rebalance(*cert, a, b, c, 1e6)
+    parts = (at, bt[:, :2], bt[:, 2:], ct[:2], ct[2:], d[:2, :2], d[:2, 2:], d[2:, :2])
+    margin = L._certificate_margin(cp, 1.01 * level, parts, 0.0, sigma)
+    sig = np.diag(sigma)
+    lr, ls = _projected_numpy(sig, sig, 1.01 * level, at, bt, ct, d, 1, 1)
+    worst = max(np.linalg.eigvalsh((lr + lr.T) / 2).max(), np.linalg.eigvalsh((ls + ls.T) / 2).max())
+    assert worst < 0 and margin == pytest.approx(-0.5 * worst, rel=1e-9)
+    assert L._certificate_margin(cp, 1.01 * level, parts, 0.0, 0.5 * np.ones_like(sigma)) is None
+    low = 0.5 * np.linalg.norm(d[:2, :2], 2)
+    assert L._certificate_margin(cp, low, parts, 0.0, sigma) is None
+
+
 @pytest.mark.parametrize("k", range(0, 20, 3))
 def test_continuation_on_singular_problems(k):
     P = singular_problem(k)
@@ -229,6 +258,14 @@ def test_continuation_options_are_validated():
         LmiOptions(max_programs=0)
     with pytest.raises(ParameterError, match="pole_factor"):
         LmiOptions(pole_factor=-1.0)
+    with pytest.raises(ParameterError, match="continuation_step"):
+        LmiOptions(continuation_step=1.0)
+    with pytest.raises(ParameterError, match="certificate_iterations"):
+        LmiOptions(certificate_iterations=0)
+    with pytest.raises(ParameterError, match="stage2_iterations"):
+        LmiOptions(stage2_iterations=2.5)
+    with pytest.raises(ParameterError, match="kkt_solver"):
+        LmiOptions(kkt_solver="mkl")
 
 
 def test_continuation_bounds_the_controller_poles():
