@@ -15,6 +15,7 @@ from piezokit.design.discretize import check_discrete_loop, discretize, discreti
 from piezokit.design.hinf import (BisectionStep, HinfDesign, Regularization, RegularizationWarning,
                                   TimeLimitWarning, check_assumptions, hinf_synthesis)
 from piezokit.design.hinf_lmi import LmiOptions, LmiReport
+from piezokit.design.hinf_limit import RhoSweep, SweepPoint, hinf_rho_sweep
 from piezokit.design.hinf_refine import RefineOptions, RefineResult, refine_controller
 from piezokit.design.mu import (BlockStructure, DKResult, MuAnalysis, RobustPerformanceMargin,
                                RobustStabilityMargin, UncertainProblem, UncertaintyBlock, dk_iteration,
@@ -43,7 +44,7 @@ __all__ = [
     "Candidate", "DampingDesign", "LoopAnalysis", "LoopSpec", "add_tracking_controller",
     "analyze_tracking", "irc_damping_loop", "irc_design", "pi_design", "ppf_design",
     "tracking_problem",
-    "RefineOptions", "RefineResult", "refine_controller",
+    "RefineOptions", "RefineResult", "refine_controller", "RhoSweep", "SweepPoint", "hinf_rho_sweep",
     "BisectionStep", "HinfDesign", "HinfProblem", "LmiOptions", "LmiReport", "LoopResult", "Margins", "PID", "ReducedDesign",
     "ReductionResult", "Regularization", "RegularizationWarning", "RobustStability", "Shaper",
     "StepMetrics", "TimeLimitWarning", "balanced_reduction", "binomial_shaper", "cantilever_problem",
