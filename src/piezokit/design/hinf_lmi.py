@@ -206,6 +206,11 @@ def _sym(e):
     return (e + e.T) / 2
 
 
+def _kkt(opts: LmiOptions) -> dict:
+    """Clarabel's KKT settings: its defaults for qdldl, faer single-threaded (as measured)."""
+    return {} if opts.kkt_solver == "qdldl" else {"direct_solve_method": "faer", "max_threads": 1}
+
+
 def _solve(prob, opts: LmiOptions, stage: str, max_iter: int = 400) -> str:
     import cvxpy as cp
 
@@ -215,8 +220,7 @@ def _solve(prob, opts: LmiOptions, stage: str, max_iter: int = 400) -> str:
             warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": status kept
             prob.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
                        tol_infeas_abs=tol, tol_infeas_rel=tol, max_iter=max_iter,
-                       time_limit=opts.solver_time_limit, direct_solve_method=opts.kkt_solver,
-                       max_threads=1)
+                       time_limit=opts.solver_time_limit, **_kkt(opts))
     except cp.error.SolverError as exc:
         raise SynthesisError(f"LMI {stage}: Clarabel failed ({exc})") from exc
     status = str(prob.status)
