@@ -321,7 +321,11 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
             variants = [(_controller_fixed, {})]
             if known is not None:
                 variants.insert(0, (_controller_fixed, {"known": known}))
-            variants.append((_controller_at, {}))
+            if not opts.continuation or backoff >= 0.5:
+                # the joint program (R, S and the controller together) is the costliest (1100
+                # variables on the 22-state MIMO plant, 2 s per iteration) and never gave the
+                # controller on seed 000: with continuation it is the last resort only
+                variants.append((_controller_at, {}))
             for variant, extra in variants:
                 try:
                     R = cp.Variable((n, n), symmetric=True)
