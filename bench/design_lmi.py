@@ -11,9 +11,10 @@ certified level (an (R, S) certificate checked on the numbers: an upper bound of
 infimum γ*, not a verified norm), the verified γ of the returned controller (its closed loop on
 the plant as given, norm recomputed), its fastest pole and the process CPU time of the
 synthesis; then that controller after :func:`refine_controller` (local descent on the exact
-norm), verified γ and CPU. Table 2: the Riccati route as ρ → 0, verified γ on the plant as given,
-on the realization of ``hinf_synthesis`` (ρ on u) and on the frequency-scaled one (plant
-rescaled as for the LMI, s/ω₀, ρ on the rescaled control ũ), and the lowest of them. Every γ but
+norm), verified γ and CPU. Table 2: the Riccati route as ρ → 0 (:func:`hinf_rho_sweep`), verified
+γ on the plant as given, on the realization of ``hinf_synthesis`` (ρ on u) and on the
+frequency-scaled one (plant rescaled as for the LMI, s/ω₀, ρ on the rescaled control ũ), and
+the lowest of them. Every γ but
 "certified" is ``hinf_norm_checked`` of the real closed loop. A failure prints its reason.
 y is identical to x.
 """
@@ -30,12 +31,11 @@ import numpy as np
 from piezokit.design import _ss, hinf_synthesis, stm_mimo_problem, stm_siso_problem
 from piezokit.design import hinf_lmi as L
 from piezokit.design.hinf import _prescale
+from piezokit.design.hinf_limit import hinf_rho_sweep
 from piezokit.design.hinf_lmi import LmiOptions
 from piezokit.design.hinf_refine import refine_controller
 
 PAPER = {"x": 0.89, "z": 0.72, "mimo": 0.99}
-RHO_GIVEN = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
-RHO_SCALED = (1e-8, 3e-9, 1e-9, 3e-10, 1e-10, 3e-11)
 
 
 def _problem(name):
@@ -57,21 +57,6 @@ def _riccati(prob, rho):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return hinf_synthesis(prob.P, prob.nmeas, prob.ncon, regularize=(rho, 0.0))
-
-
-def _riccati_scaled(prob, rho):
-    """Riccati with z = ρ ũ on the plant rescaled as for the LMI route (controls, measurements,
-    states, then s/ω₀); the controller is mapped back and verified on the plant as given."""
-    a0, b0, c0, d0 = _ss.abcd(prob.P)
-    a, b, c, d, _, su, sy = _prescale(a0, b0, c0, d0, prob.nmeas, prob.ncon)
-    w0 = L.frequency_scale(a)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        des = hinf_synthesis(_ss.make_ss(a / w0, b / w0, c, d), prob.nmeas, prob.ncon,
-                             regularize=(rho, 0.0))
-    ak, bk, ck, dk = _ss.abcd(des.K)
-    kk = (ak * w0, bk * w0 * sy[None, :], ck * su[:, None], (su[:, None] * dk) * sy[None, :])
-    return kk
 
 
 def _lmi_row(prob, opts, refine):
@@ -144,23 +129,17 @@ def main(argv):
             rows.append(("direct b=1e6", LmiOptions(), False))
         for label, opts, refine in rows:
             print(f"{head} {label:>12} {_lmi_row(prob, opts, refine)}", flush=True)
-    print("\nRiccati route as rho -> 0, verified gamma on the plant as given")
+    print("\nRiccati route as rho -> 0 (hinf_rho_sweep), verified gamma on the plant as given")
     for name in names:
         prob = _problem(name)
-        best = (math.inf, "")
-        for label, rhos, fn in (("as given", RHO_GIVEN, lambda p, r: _ss.abcd(_riccati(p, r).K)),
-                                ("rescaled", RHO_SCALED, _riccati_scaled)):
-            cells = []
-            for rho in rhos:
-                try:
-                    g = _verified(prob, fn(prob, rho))
-                    cells.append(f"{rho:.0e}: {g:.4f}")
-                    if g < best[0]:
-                        best = (g, f"{label}, rho {rho:.0e}")
-                except Exception as exc:  # noqa: BLE001
-                    cells.append(f"{rho:.0e}: failed ({str(exc)[:30]})")
+        sweep = hinf_rho_sweep(prob.P, prob.nmeas, prob.ncon)
+        for label in ("given", "rescaled"):
+            cells = [f"{p.rho:.0e}: " + (f"{p.gamma:.4f}" if math.isfinite(p.gamma) else
+                                         f"failed ({p.message[:30]})")
+                     for p in sweep.points if p.realization == label]
             print(f"{name:>7} {label:>9}  " + "  ".join(cells), flush=True)
-        print(f"{name:>7} lowest verified {best[0]:.4f} ({best[1]})", flush=True)
+        print(f"{name:>7} lowest verified {sweep.design.gamma:.4f} ({sweep.design.note}); "
+              f"sweep CPU {sweep.cpu_seconds:.1f} s", flush=True)
     if "--dkpy" in argv:
         print("\ndkpy 0.1.9 HinfSynLmi (one SDP, no bound), controller verified on the plant")
         for name in names:
