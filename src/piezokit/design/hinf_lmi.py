@@ -54,6 +54,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezokit import _validate as V
+# plant-side helpers, importable from here too (hinf.py, hinf_refine.py and bench use L.<name>)
+from piezokit.design._lmi_plant import (_psd_factor, balanced_coordinates,  # noqa: F401
+                                        frequency_scale, lmi_sizes, remove_d22, timed)
 from piezokit.errors import ParameterError, SynthesisError
 
 _log = logging.getLogger(__name__)
@@ -77,6 +80,9 @@ class LmiOptions:
     solver_time_limit : float
         Clarabel's time limit per convex program, s (the programs are finite interior-point
         runs; this only guards a stalled solve).
+    kkt_solver : {"qdldl", "faer"}
+        Clarabel's ``direct_solve_method`` for the KKT systems (single-threaded). "faer" (a
+        supernodal LDLᵀ) took 17 % less CPU per iteration on a 22-state certificate program.
     continuation : bool
         After stage 1, lower the level by a γ continuation with re-balanced coordinates
         (see :func:`lmi_controller`); meant for singular problems (D12 or D21 rank-deficient),
@@ -94,23 +100,38 @@ class LmiOptions:
         the plant's fastest pole (|λ|, rad/s) is rejected like one that misses its level (the
         singular problem's controllers have poles that grow without bound as γ → γ*; this is
         the bound on them).
+    continuation_step : float
+        Continuation: the first trial below the lowest certified level γ_c is step·γ_c; a
+        trial without certificate replaces step by √step.
+    certificate_iterations : int
+        Continuation: Clarabel's iteration cap for one certificate program. The certificates
+        of seed 000 took 17-58 iterations; a level without one runs to the cap (0.16 s CPU per
+        iteration on the 22-state MIMO plant), so the cap is most of the cost of a miss.
+    stage2_iterations : int
+        Continuation: iteration cap of the strictness program (stage 2a) at a fixed level.
     """
 
     bound: float = 1e6
     backoff: float = 2e-3
     solver_tol: float = 1e-9
     solver_time_limit: float = 300.0
+    kkt_solver: str = "qdldl"
     continuation: bool = False
     margin: float = 1e-5
-    continuation_tol: float = 0.03
+    continuation_tol: float = 0.1
     max_programs: int = 30
     pole_factor: float = 1000.0
+    continuation_step: float = 0.3
+    certificate_iterations: int = 80
+    stage2_iterations: int = 150
 
     def __post_init__(self):
         V.positive("bound", self.bound)
         V.positive("backoff", self.backoff)
         V.positive("solver_tol", self.solver_tol)
         V.positive("solver_time_limit", self.solver_time_limit)
+        if self.kkt_solver not in ("qdldl", "faer"):
+            raise ParameterError(f"kkt_solver: expected 'qdldl' or 'faer', got {self.kkt_solver!r}")
         if not isinstance(self.continuation, bool):
             raise ParameterError(f"continuation: expected a bool, got {self.continuation!r}")
         V.positive("margin", self.margin)
@@ -119,6 +140,11 @@ class LmiOptions:
                                  f"got {self.continuation_tol!r}")
         V.integer("max_programs", self.max_programs, minimum=1)
         V.positive("pole_factor", self.pole_factor)
+        if not 0.0 < self.continuation_step < 1.0:
+            raise ParameterError(f"continuation_step: expected a value in (0, 1), "
+                                 f"got {self.continuation_step!r}")
+        V.integer("certificate_iterations", self.certificate_iterations, minimum=5)
+        V.integer("stage2_iterations", self.stage2_iterations, minimum=5)
 
 
 @dataclass(frozen=True)
@@ -180,6 +206,11 @@ def _sym(e):
     return (e + e.T) / 2
 
 
+def _kkt(opts: LmiOptions) -> dict:
+    """Clarabel's KKT settings: its defaults for qdldl, faer single-threaded (as measured)."""
+    return {} if opts.kkt_solver == "qdldl" else {"direct_solve_method": "faer", "max_threads": 1}
+
+
 def _solve(prob, opts: LmiOptions, stage: str, max_iter: int = 400) -> str:
     import cvxpy as cp
 
@@ -189,7 +220,7 @@ def _solve(prob, opts: LmiOptions, stage: str, max_iter: int = 400) -> str:
             warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": status kept
             prob.solve(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
                        tol_infeas_abs=tol, tol_infeas_rel=tol, max_iter=max_iter,
-                       time_limit=opts.solver_time_limit)
+                       time_limit=opts.solver_time_limit, **_kkt(opts))
     except cp.error.SolverError as exc:
         raise SynthesisError(f"LMI {stage}: Clarabel failed ({exc})") from exc
     status = str(prob.status)
@@ -286,12 +317,21 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
         backoff = opts.backoff
         while True:
             level = (1.0 + backoff) * max(base, 1e-12)
-            for variant in (_controller_fixed, _controller_at):
+            known = _certificate_margin(cp, level, parts, dt, sigma) if sigma is not None else None
+            variants = [(_controller_fixed, {})]
+            if known is not None:
+                variants.insert(0, (_controller_fixed, {"known": known}))
+            if not opts.continuation or backoff >= 0.5:
+                # the joint program (R, S and the controller together) is the costliest (1100
+                # variables on the 22-state MIMO plant, 2 s per iteration) and never gave the
+                # controller on seed 000: with continuation it is the last resort only
+                variants.append((_controller_at, {}))
+            for variant, extra in variants:
                 try:
                     R = cp.Variable((n, n), symmetric=True)
                     S = cp.Variable((n, n), symmetric=True)
                     kk, av, kappa, st = variant(cp, level, opts, *parts, dt, R, S, np.eye(n), n,
-                                                ncon, nmeas, m1, p1, bnd, sigma)
+                                                ncon, nmeas, m1, p1, bnd, sigma, **extra)
                     verdict = verify(kk, level)
                 except SynthesisError as exc:
                     verdict = str(exc)
@@ -306,6 +346,19 @@ def lmi_controller(a, b, c, d, nmeas: int, ncon: int, dt: float, opts: LmiOption
             backoff = min(0.5, backoff * 10.0)
     raise SynthesisError(f"LMI: no verified controller at levels up to {level:.6g} "
                          f"(base level {certs[-1][0]:.6g}); last: {verdict}")
+
+
+def _certificate_margin(cp, level, parts, dt, sigma):
+    """Half the strictness of (R, S) = (Σ, Σ) in the projected inequalities at ``level``, or
+    None when that point is not a certificate (inequality not negative definite, or Σ < 1:
+    the coupling [[Σ, I], [I, Σ]] ⪰ 0 fails)."""
+    if sigma is None or np.min(sigma) < 1.0:
+        return None
+    sig = np.diag(np.asarray(sigma, dtype=float))
+    lr, ls = _projected_lmis(cp, sig, sig, level, *parts, dt)
+    worst = max(np.linalg.eigvalsh(_sym(np.asarray(lr.value))).max(),
+                np.linalg.eigvalsh(_sym(np.asarray(ls.value))).max())
+    return 0.5 * float(-worst) if worst < 0 else None
 
 
 def _stage1_minimize(cp, a, b, c, d, nmeas, ncon, dt, opts, statuses):
@@ -366,7 +419,8 @@ def _certificate(cp, level, a, b, c, d, nmeas, ncon, dt, opts, bnd):
         # iterations cost 45 s CPU on the 22-state seed 000 MIMO plant); the certificates of
         # seed 000 took 17-55 iterations, except x at 1.2235 (> 200: lost at this limit, the
         # verified controller, built at the next certificate 1.319, is the same)
-        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}", max_iter=200)
+        status = _solve(prob, opts, f"certificate at gamma = {level:.6g}",
+                        max_iter=opts.certificate_iterations)
     except SynthesisError as exc:
         return None, str(exc)
     if R.value is None or S.value is None:
@@ -432,7 +486,7 @@ def _continuation(cp, a, b, c, d, nmeas, ncon, dt, opts, gamma1, bnd, statuses, 
         raise SynthesisError(f"LMI continuation: no certificate at levels up to {path[-1][0]:.6g}; "
                              f"last: {path[-1][1]}")
     statuses.append(f"continuation start {certs[0][0]:.6g}")
-    q = 0.3
+    q = opts.continuation_step
     while programs < opts.max_programs and q < 1.0 - opts.continuation_tol:
         programs += 1
         level = certs[-1][0] * q
@@ -508,7 +562,7 @@ def _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, stage: str):
 
 
 def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, In, n, ncon,
-                      nmeas, m1, p1, bnd, sigma=None):
+                      nmeas, m1, p1, bnd, sigma=None, known=None):
     """Stages 2a, 2b, 3 at a fixed level: (R, S) most strictly feasible, then with the
     largest coupling margin, then the minimal-norm controller for that fixed (R, S)."""
     statuses = []
@@ -523,8 +577,16 @@ def _controller_fixed(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, 
     cons = [lr << -eps * np.eye(lr.shape[0]), ls << -eps * np.eye(ls.shape[0]),
             cp.bmat([[R, In], [In, S]]) >> 0, R << bnd * In, S << bnd * In, eps <= cap]
     prob = cp.Problem(cp.Maximize(eps), cons)
-    statuses.append(_solve(prob, opts, f"stage 2a (strictness at gamma = {level:.6g})"))
-    ev = 0.5 * float(eps.value)
+    max_iter = opts.stage2_iterations if opts.continuation else 400
+    if known is not None:
+        # the certificate (R, S) = (Σ, Σ) of these coordinates is strictly feasible at this
+        # level: its re-evaluated margin replaces the strictness program
+        ev = known
+        statuses.append(f"stage 2a skipped (certificate margin {2 * ev:.3g})")
+    else:
+        statuses.append(_solve(prob, opts, f"stage 2a (strictness at gamma = {level:.6g})",
+                               max_iter=max_iter))
+        ev = 0.5 * float(eps.value)
     if not ev > 0:
         raise SynthesisError(f"LMI stage 2a: no strictly feasible (R, S) at gamma = {level:.6g} "
                              f"(margin {2 * ev:.3g})")
@@ -633,104 +695,3 @@ def _controller_at(cp, level, opts, a, b1, b2, c1, c2, d11, d12, d21, dt, R, S, 
         raise SynthesisError("LMI stage 2: non-finite controller")
     kk = _recover(hv, rv, sv, a, b2, c2, In, n, ncon, nmeas, "2")
     return kk, av, float(kappa.value), statuses
-
-
-def remove_d22(kk, d22):
-    """Controller for the plant with D22 from one designed with D22 = 0: K = K̃(I + D22 K̃)⁻¹.
-
-    Parameters
-    ----------
-    kk : tuple of ndarray
-        (A_K, B_K, C_K, D_K) of K̃ (u = K̃ ỹ, ỹ = y − D22 u).
-    d22 : ndarray
-        Plant feedthrough from the controls to the measurements.
-
-    Returns
-    -------
-    tuple of ndarray
-        (A_K, B_K, C_K, D_K) of K.
-
-    Raises
-    ------
-    SynthesisError
-        I + D_K D22 is singular (the loop would be ill-posed).
-    """
-    ak, bk, ck, dk = kk
-    if not np.any(d22):
-        return kk
-    mm = np.eye(dk.shape[0]) + dk @ d22
-    if np.linalg.cond(mm) > 1e12:
-        raise SynthesisError("LMI controller: I + D_K D22 is singular (ill-posed loop)")
-    q = np.linalg.inv(mm)
-    return (ak - bk @ d22 @ q @ ck, bk - bk @ d22 @ q @ dk, q @ ck, q @ dk)
-
-
-def lmi_sizes(b, c, nmeas, ncon) -> tuple[int, int]:
-    """Check nmeas / ncon against P's size (no rank condition): return them as ints."""
-    nmeas = V.integer("nmeas", nmeas, minimum=1)
-    ncon = V.integer("ncon", ncon, minimum=1)
-    if ncon >= b.shape[1]:
-        raise ParameterError(f"ncon: {ncon} controls leave no exogenous input in P with "
-                             f"{b.shape[1]} inputs")
-    if nmeas >= c.shape[0]:
-        raise ParameterError(f"nmeas: {nmeas} measurements leave no performance output in P "
-                             f"with {c.shape[0]} outputs")
-    return nmeas, ncon
-
-
-def frequency_scale(a: np.ndarray) -> float:
-    """ω₀ (a power of 2): geometric mean of the largest and smallest nonzero |λ(A)|."""
-    if a.shape[0] == 0:
-        return 1.0
-    ev = np.abs(np.linalg.eigvals(a))
-    ev = ev[ev > 1e-12 * max(1.0, ev.max())]
-    if ev.size == 0:
-        return 1.0
-    w0 = math.sqrt(float(ev.max()) * float(ev.min()))
-    return float(2.0 ** round(math.log2(w0)))
-
-
-def _psd_factor(w: np.ndarray, floor: float = 1e-15) -> np.ndarray:
-    """L with L Lᵀ ≈ W for a symmetric positive semi-definite W, eigenvalues floored at
-    floor·λ_max (a Gramian of a nearly uncontrollable mode is singular to rounding)."""
-    lam, v = np.linalg.eigh(_sym(w))
-    lam = np.maximum(lam, floor * max(lam.max(), 1e-300))
-    return v * np.sqrt(lam)[None, :]
-
-
-def balanced_coordinates(a, b, c):
-    """(A, B, C) in balanced coordinates (equal, diagonal Gramians) when A is Hurwitz.
-
-    The LMI variables R and S then have matched scales, which is what keeps the interior-point
-    solver accurate on plants whose poles span many decades. An unstable A, or Gramians too
-    ill-conditioned to factor, leave the realization unchanged.
-    """
-    import scipy.linalg as sl
-
-    n = a.shape[0]
-    if n == 0 or np.max(np.linalg.eigvals(a).real) >= 0:
-        return a, b, c
-    try:
-        wc = sl.solve_continuous_lyapunov(a, -b @ b.T)
-        wo = sl.solve_continuous_lyapunov(a.T, -c.T @ c)
-        lc = _psd_factor(wc)
-        lo = _psd_factor(wo)
-    except (np.linalg.LinAlgError, ValueError):
-        return a, b, c
-    u, sv, vt = np.linalg.svd(lo.T @ lc)
-    if sv[-1] <= 1e-30 * sv[0]:
-        return a, b, c
-    t = lc @ vt.T / np.sqrt(sv)[None, :]
-    # any invertible T is an exact change of coordinates: invert it rather than use the
-    # balancing formula for T⁻¹, which loses accuracy when the Gramians are ill-conditioned
-    if not np.all(np.isfinite(t)) or np.linalg.cond(t) > 1e12:
-        return a, b, c
-    ti = np.linalg.inv(t)
-    return ti @ a @ t, ti @ b, c @ t
-
-
-def timed(fn, *args):
-    """Run fn(*args); return (result, wall seconds, CPU seconds of this process)."""
-    t0, c0 = time.monotonic(), time.process_time()
-    out = fn(*args)
-    return out, time.monotonic() - t0, time.process_time() - c0
