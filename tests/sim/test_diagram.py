@@ -151,6 +151,30 @@ def test_chunked_run_with_progress_bar_equals_unchunked(monkeypatch):
     np.testing.assert_array_equal(chunked.time, ref.time)
 
 
+def test_progress_bar_never_writes_to_stdout(monkeypatch, capfd):
+    """The bar goes to stderr (stdout may carry a command's --json output), and by default only
+    on a terminal: a chunked run whose first chunk compiles a kernel (it looked > 2 s long from
+    the first chunk's rate) writes nothing to a pipe."""
+    from piezokit.sim import compile as comp
+
+    monkeypatch.setattr(comp, "CHUNK", 257)
+    m = _loop()
+    m.simulate(3e-3, seed=2, inputs={"n": 0.0}, progress=True)
+    out, _ = capfd.readouterr()
+    assert out == ""
+    real = comp._time.perf_counter
+    calls = [0]
+
+    def slow_first_chunk():                   # the first chunk "takes" 10 s (a kernel compile)
+        calls[0] += 1
+        return real() + (10.0 if calls[0] >= 2 else 0.0)
+
+    monkeypatch.setattr(comp._time, "perf_counter", slow_first_chunk)
+    m.simulate(3e-3, seed=2, inputs={"n": 0.0})
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
 def test_streamed_run_equals_in_memory_run(tmp_path, monkeypatch):
     """Streaming to HDF5 chunk by chunk writes what the in-memory run returns (noise included:
     each source draws its stream in order across chunks)."""

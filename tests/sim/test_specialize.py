@@ -189,6 +189,25 @@ def test_kernel_option_is_checked():
         d.build(kernel="fast")
 
 
+def test_default_kernel_comes_from_the_environment(monkeypatch):
+    """``build()`` without ``kernel=`` takes $PIEZOKIT_KERNEL (the CLI and the cases are switched
+    by it), ``"auto"`` when it is unset or empty; a bad value names the variable; an explicit
+    ``kernel=`` wins over it."""
+    d = sim.Diagram(1e-6)
+    d.add(sim.Step(1.0, "u"))
+    monkeypatch.delenv(C.KERNEL_ENV, raising=False)
+    assert d.build().kernel == "auto"
+    monkeypatch.setenv(C.KERNEL_ENV, "")
+    assert d.build().kernel == "auto"
+    monkeypatch.setenv(C.KERNEL_ENV, "specialized")
+    assert d.build().kernel == "specialized"
+    assert d.build(kernel="generic").kernel == "generic"
+    monkeypatch.setenv(C.KERNEL_ENV, "fastest")
+    with pytest.raises(ParameterError, match="PIEZOKIT_KERNEL: expected one of 'auto', 'generic', "
+                                             "'specialized' .*got 'fastest'"):
+        d.build()
+
+
 def _gain_loop(k, nonlinear=sim.Saturation):
     d = sim.Diagram(1e-5)
     u = d.add(sim.Sine(1.0, 300.0, "u"))

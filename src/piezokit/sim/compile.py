@@ -6,6 +6,9 @@ its own copy of the state, so one compiled diagram serves sweeps and Monte Carlo
 
 from __future__ import annotations
 
+import os
+import sys
+
 import time as _time
 from dataclasses import dataclass, field
 
@@ -64,6 +67,23 @@ def check_kernel(kernel) -> str:
     if not isinstance(kernel, str) or kernel not in KERNELS:
         raise ParameterError(f"kernel: expected one of {', '.join(repr(k) for k in KERNELS)}, got {kernel!r}")
     return kernel
+
+
+#: Environment variable giving the kernel of ``Diagram.build()`` called without ``kernel=``.
+KERNEL_ENV = "PIEZOKIT_KERNEL"
+
+
+def default_kernel() -> str:
+    """The kernel of ``Diagram.build()`` without ``kernel=``: ``$PIEZOKIT_KERNEL`` if set and
+    not empty, else ``"auto"``; a value not in :data:`KERNELS` is a :class:`ParameterError`
+    naming the variable."""
+    env = os.environ.get(KERNEL_ENV, "").strip()
+    if not env:
+        return "auto"
+    if env not in KERNELS:
+        raise ParameterError(f"{KERNEL_ENV}: expected one of {', '.join(repr(k) for k in KERNELS)} "
+                             f"(environment variable), got {env!r}")
+    return env
 
 
 def _first(k: int, every: int) -> int:
@@ -367,8 +387,12 @@ class CompiledDiagram:
         src_len = np.zeros(len(self.kind), np.int64)
         run = self._run_function(nsteps)
 
-        show = progress
+        # the bar goes to stderr (stdout may carry --json output); by default only on a terminal,
+        # and only when the run is expected to take > 2 s, from the rate of the chunks after the
+        # first (whose time includes loading or compiling the kernel)
+        show = progress if progress is not None else (None if sys.stderr.isatty() else False)
         t_wall = _time.perf_counter()
+        t_first = k_first = None
         bar = None
         k = k_start
         row = 0
@@ -393,13 +417,16 @@ class CompiledDiagram:
                                                     for a, b in self.probe_slices])
                 row += r
                 k = k1
+                if t_first is None:
+                    t_first, k_first = _time.perf_counter(), k
                 if bar is None and show is not False and k < k_end:
-                    elapsed = _time.perf_counter() - t_wall
-                    expected = elapsed * (k_end - k_start) / max(k - k_start, 1)
+                    expected = ((_time.perf_counter() - t_first) * (k_end - k_start) / (k - k_first)
+                                if k > k_first else 0.0)
                     if show or expected > 2.0:
+                        from rich.console import Console
                         from rich.progress import Progress
 
-                        bar = Progress(transient=True)
+                        bar = Progress(transient=True, console=Console(stderr=True))
                         bar.start()
                         task = bar.add_task("simulating", total=k_end - k_start)
                 if bar is not None:

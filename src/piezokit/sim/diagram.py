@@ -107,24 +107,25 @@ class Diagram:
         self._probes.append(Probe(nm, port.block.unit if unit is None else unit, port))
 
     # ------------------------------------------------------------------ build
-    def build(self, *, kernel: str = "auto"):
+    def build(self, *, kernel: str | None = None):
         """Check, merge and order the diagram; return a :class:`CompiledDiagram`.
 
         Parameters
         ----------
-        kernel : {"auto", "generic", "specialized"}
+        kernel : {"auto", "generic", "specialized"}, optional
             The kernel that runs it (:func:`piezokit.sim.compile.check_kernel`): the generic
             kernel of all diagrams, one generated for this diagram's structure, or ``"auto"``
             (the specialised one once it is cached or the runs are long enough to pay its
-            compile).
+            compile). Default: the environment variable ``PIEZOKIT_KERNEL`` if set (so the
+            command line and the case studies can be switched without code), else ``"auto"``.
 
         Returns
         -------
         CompiledDiagram
         """
-        from piezokit.sim.compile import CompiledDiagram, Unit, check_kernel
+        from piezokit.sim.compile import CompiledDiagram, Unit, check_kernel, default_kernel
 
-        check_kernel(kernel)
+        kernel = check_kernel(kernel) if kernel is not None else default_kernel()
 
         blocks = list(self._blocks.values())
         if not blocks:
