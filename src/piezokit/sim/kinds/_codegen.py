@@ -85,8 +85,13 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     Logged rows: every step with k % log_every == 0 writes ``log[k // log_every - row0]``
     where row0 = ceil(k0 / log_every) is implied by the caller's slicing (log is the slice).
     """
-    nu = order.shape[0]
-    npr = probe_idx.shape[0]
+@@LOOP@@'''
+
+#: The step loop of a kernel's ``run`` (the same for the generic kernel and for the kernels
+#: specialised to a diagram, :mod:`._specialize`): @@SETUP@@ (lines before it), @@NU@@ (the
+#: number of units), @@OUTPUTS@@ / @@UPDATES@@ (phase 1 / phase 2 code at 8 spaces), @@LOG@@
+#: (the logging of one row at 12 spaces).
+_LOOP = '''@@SETUP@@    nu = @@NU@@
     sig_bits = sig.view(np.int64)
     row = 0
     # phase counters instead of a modulo per step (an integer division costs ~30 ns)
@@ -102,25 +107,23 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
         if k > k0 and _diverged(sig_bits):
             return 1, k - 1, _first_diverged(order, out_off, out_len, sig)
         # ---- phase 1: outputs in topological order
-        for q in range(nu):
-            b = np.uint64(order[q])  # unsigned: no negative-index wrap-around code on b
-            kd = kind[b]
 @@OUTPUTS@@        # ---- logging
         if log_phase == 0:
-            for i in range(npr):
-                log[row, i] = sig[np.uint64(probe_idx[i])]
-            row += 1
+@@LOG@@            row += 1
         log_phase += 1
         if log_phase == log_every:
             log_phase = 0
         # ---- phase 2: state updates at the plant step (only the units that have one)
-        for q in range(order_upd.shape[0]):
-            b = np.uint64(order_upd[q])
-            kd = kind[b]
 @@UPDATES@@    if k1 > k0 and _diverged(sig_bits):
         return 1, k1 - 1, _first_diverged(order, out_off, out_len, sig)
     return 0, k1, -1
 '''
+
+
+def loop_source(nu: str, setup: str, outputs: str, log: str, updates: str) -> str:
+    """The body of a kernel's ``run`` from its parts (see :data:`_LOOP`)."""
+    return (_LOOP.replace("@@SETUP@@", setup).replace("@@NU@@", nu).replace("@@LOG@@", log)
+            .replace("@@OUTPUTS@@", outputs).replace("@@UPDATES@@", updates))
 
 
 _SIGNATURE = ("k", "k0", "dt", "b", "so", "no", "io", "ni", "fo", "po", "xo", "sig", "in_idx", "fp", "ip",
@@ -186,9 +189,17 @@ def kernel_source(registry) -> str:
     names = sorted(m.__name__.rsplit(".", 1)[1] for m in registry)
     imports = "\n".join(f"from piezokit.sim.kinds import {n} as _{n}" for n in names)
     upd = [m for m in registry if hasattr(m, "update")]
-    return (_TEMPLATE.replace("@@IMPORTS@@", imports)
-            .replace("@@OUTPUTS@@", _chain(registry, "output"))
-            .replace("@@UPDATES@@", _chain(upd, "update")))
+    loop = loop_source(
+        "order.shape[0]", "    npr = probe_idx.shape[0]\n",
+        "        for q in range(nu):\n"
+        "            b = np.uint64(order[q])  # unsigned: no negative-index wrap-around code on b\n"
+        "            kd = kind[b]\n" + _chain(registry, "output"),
+        "            for i in range(npr):\n"
+        "                log[row, i] = sig[np.uint64(probe_idx[i])]\n",
+        "        for q in range(order_upd.shape[0]):\n"
+        "            b = np.uint64(order_upd[q])\n"
+        "            kd = kind[b]\n" + _chain(upd, "update"))
+    return _TEMPLATE.replace("@@IMPORTS@@", imports).replace("@@LOOP@@", loop)
 
 
 def kernel_path() -> Path:

@@ -151,31 +151,7 @@ _IN_IDX = np.array(@@IN_IDX@@, dtype=np.int64)
 @njit(cache=True, nogil=True)
 def run(@@ARGS@@):
     """The generic kernel's ``run`` (same arguments and result), for one diagram structure."""
-    in_idx = _IN_IDX
-    nu = @@NU@@
-    sig_bits = sig.view(np.int64)
-    row = 0
-    phase = np.empty(nu, np.int64)
-    for q in range(nu):
-        phase[q] = k0 % period[q]
-    log_phase = k0 % log_every
-    su = scratch_u
-    sx = scratch_x
-    for k in range(k0, k1):
-        if k > k0 and _diverged(sig_bits):
-            return 1, k - 1, _first_diverged(order, out_off, out_len, sig)
-        # ---- phase 1: outputs in topological order
-@@OUTPUTS@@        # ---- logging
-        if log_phase == 0:
-@@LOG@@            row += 1
-        log_phase += 1
-        if log_phase == log_every:
-            log_phase = 0
-        # ---- phase 2: state updates at the plant step
-@@UPDATES@@    if k1 > k0 and _diverged(sig_bits):
-        return 1, k1 - 1, _first_diverged(order, out_off, out_len, sig)
-    return 0, k1, -1
-'''
+@@LOOP@@'''
 
 
 def kernel_source(cd, product: str | None = None) -> str:
@@ -195,13 +171,13 @@ def kernel_source(cd, product: str | None = None) -> str:
     outs = "".join(_unit_code(cd, int(b), "output", ind, product, defs) for b in cd.order)
     upd = "".join(_unit_code(cd, int(b), "update", ind, product, defs) for b in cd.order_upd)
     log = "".join(f"{ind}    log[row, {i}] = sig[{int(s)}]\n" for i, s in enumerate(cd.probe_idx)) or f"{ind}    pass\n"
+    # in the spliced bodies the wiring is the constant array
+    loop = _codegen.loop_source(str(len(cd.kind)), "    in_idx = _IN_IDX\n", outs, log, upd)
     body = _TEMPLATE
     for tag, val in (("@@KEY@@", structure_key(cd, product)), ("@@IMPORTS@@", imports),
                      ("@@IN_IDX@@", repr(cd.in_idx.tolist())), ("@@DEFS@@", "\n".join(defs)),
-                     ("@@ARGS@@", _ARGS), ("@@NU@@", str(len(cd.kind))), ("@@OUTPUTS@@", outs),
-                     ("@@LOG@@", log), ("@@UPDATES@@", upd)):
+                     ("@@ARGS@@", _ARGS), ("@@LOOP@@", loop)):
         body = body.replace(tag, val)
-    # in the spliced bodies the wiring is the constant array
     return body
 
 
