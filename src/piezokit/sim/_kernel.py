@@ -78,8 +78,8 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
     Logged rows: every step with k % log_every == 0 writes ``log[k // log_every - row0]``
     where row0 = ceil(k0 / log_every) is implied by the caller's slicing (log is the slice).
     """
-    nu = order.shape[0]
     npr = probe_idx.shape[0]
+    nu = order.shape[0]
     sig_bits = sig.view(np.int64)
     row = 0
     # phase counters instead of a modulo per step (an integer division costs ~30 ns)
@@ -312,7 +312,7 @@ def run(k0, k1, dt, order, order_upd, kind, in_off, in_len, in_idx, out_off, out
                                 sb_lti = _lti.np.uint64(ip[e_lti + _lti.np.uint64(2)])
                                 d_lti = src_data[_lti.np.uint64(src_off[sb_lti] + row_next_lti * out_len[sb_lti] + ip[e_lti + _lti.np.uint64(3)])] - wj_lti
                             else:
-                                d_lti = wj_lti - x[xp_lti + i_lti] if done_lti > ip[e_lti + _lti.np.uint64(3)] else 0.0
+                                d_lti = _lti.foh_increment(wj_lti, x[xp_lti + i_lti], done_lti, ip[e_lti + _lti.np.uint64(3)])
                                 x[xp_lti + i_lti] = wj_lti
                             sx[_lti.np.uint64(n_lti + m_lti) + i_lti] = d_lti
                         if done_lti < 4000000000000000.0:

@@ -165,8 +165,8 @@ def _foh_code(cd, b, g, ind, dst) -> list[str]:
     nf = g["nf"]
     lines = []
     if any(mode != 2 for _, mode, _, _ in g["foh"]):
-        # steps done (see kinds.lti.update): a predicted input fed by a delay of N steps keeps
-        # delta = 0 for its first N + 1 steps; N is read from ip (a delay's length is a parameter)
+        # steps done, for kinds.lti.foh_increment (the start-up rule of both kernels); the
+        # delay's N is read from ip (a delay's length is a parameter)
         lines.append(f"{ind}done_{b} = x[{xp + nf}]\n")
     po = int(cd.ip_off[b])
     for i, (inp, mode, sb, el) in enumerate(g["foh"]):
@@ -177,7 +177,7 @@ def _foh_code(cd, b, g, ind, dst) -> list[str]:
             lines.append(dst(i, expr))
         else:
             lines.append(f"{ind}w_{b}_{i} = {w}\n")
-            lines.append(dst(i, f"w_{b}_{i} - x[{xp + i}] if done_{b} > ip[{po + 4 + 4 * i + 3}] else 0.0"))
+            lines.append(dst(i, f"_lti.foh_increment(w_{b}_{i}, x[{xp + i}], done_{b}, ip[{po + 4 + 4 * i + 3}])"))
             lines.append(f"{ind}x[{xp + i}] = w_{b}_{i}\n")
     if nf:
         lines.append(f"{ind}if done_{b} < 4.0e15:\n{ind}    x[{xp + nf}] = done_{b} + 1.0\n"

@@ -172,6 +172,15 @@ class Sum(LinearBlock):
 
 
 @njit(cache=True)
+def foh_increment(w, prev, done, n_delay):
+    """δ of a predicted first-order-hold input: w_k − w_{k−1}, zero while ``done`` (the steps of
+    the run so far) ≤ ``n_delay`` (the steps of the delay producing the input, 0 if none): the
+    first sample is held, and a delayed copy's first sample is held as the undelayed one's was.
+    The one rule of both kernels (:mod:`._specialize_linear` emits a call to it)."""
+    return w - prev if done > n_delay else 0.0
+
+
+@njit(cache=True)
 def output(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su, sx,
            src_off, src_data, out_len, phase, period):
     """Copy the outputs held in the augmented state."""
@@ -218,7 +227,7 @@ def update(k, k0, dt, b, so, no, io, ni, fo, po, xo, sig, in_idx, fp, ip, x, su,
                     sb = np.uint64(ip[e + np.uint64(2)])
                     d = src_data[np.uint64(src_off[sb] + row_next * out_len[sb] + ip[e + np.uint64(3)])] - wj
                 else:
-                    d = wj - x[xp + i] if done > ip[e + np.uint64(3)] else 0.0
+                    d = foh_increment(wj, x[xp + i], done, ip[e + np.uint64(3)])
                     x[xp + i] = wj
                 sx[np.uint64(n + m) + i] = d
             if done < 4.0e15:  # exact in float64 up to 2**53
