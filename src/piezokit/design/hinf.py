@@ -363,6 +363,21 @@ def _prescale(a, b, c, d, nmeas, ncon):
     return a, b, c, d, t, su, sy
 
 
+def _unscale_controller(kk, su, sy, w0: float = 1.0):
+    """A controller of the plant scaled by :func:`_prescale` (and time-scaled s̃ = s/w0), as a
+    controller of the plant as given: u = S_u ũ, ỹ = S_y y, s = w0 s̃ (contiguous arrays)."""
+    ak, bk, ck, dk = kk
+    return (np.ascontiguousarray(ak * w0), np.ascontiguousarray(bk * w0 * sy[None, :]),
+            np.ascontiguousarray(ck * su[:, None]), np.ascontiguousarray((su[:, None] * dk) * sy[None, :]))
+
+
+def _scale_controller(kk, su, sy, w0: float = 1.0):
+    """The inverse of :func:`_unscale_controller`: a controller of the plant as given, in the
+    scaled coordinates."""
+    ak, bk, ck, dk = kk
+    return ak / w0, bk / w0 / sy[None, :], ck / su[:, None], dk / (su[:, None] * sy[None, :])
+
+
 # --------------------------------------------------------------------------------------------
 # synthesis
 
@@ -520,10 +535,7 @@ def _hinf_lmi(P, nmeas, ncon, opts: LmiOptions, note: str) -> HinfDesign:
     checked = {}
 
     def map_back(kk):
-        ak, bk, ck, dk = L.remove_d22(kk, d22)
-        return (np.ascontiguousarray(ak * w0), np.ascontiguousarray(bk * w0 * sy[None, :]),
-                np.ascontiguousarray(ck * su[:, None]),
-                np.ascontiguousarray((su[:, None] * dk) * sy[None, :]))
+        return _unscale_controller(L.remove_d22(kk, d22), su, sy, w0)
 
     def verify(kk, level):
         kb = map_back(kk)
@@ -654,11 +666,7 @@ def _hinf_riccati(P, nmeas: int, ncon: int, *, gamma_range, tol, time_limit, reg
         except ValueError as exc:  # slycot argument errors
             history.append(BisectionStep(level, "error", math.nan, str(exc), time.monotonic() - t0))
             return False
-        bk = bk * sy[None, :]
-        ck = ck * su[:, None]
-        dk = (su[:, None] * dk) * sy[None, :]
-        kk = (np.ascontiguousarray(ak), np.ascontiguousarray(bk), np.ascontiguousarray(ck),
-              np.ascontiguousarray(dk))
+        kk = _unscale_controller((ak, bk, ck, dk), su, sy)
         if not all(np.all(np.isfinite(x)) for x in kk):
             history.append(BisectionStep(level, "error", math.nan, "non-finite controller",
                                          time.monotonic() - t0))

@@ -115,7 +115,7 @@ def hinf_rho_sweep(P, nmeas: int, ncon: int, *, rho_given=RHO_GIVEN,
     SynthesisError
         No penalty gave a controller that stabilizes the plant as given.
     """
-    from piezokit.design.hinf import hinf_synthesis
+    from piezokit.design.hinf import _unscale_controller, hinf_synthesis
 
     c_start = time.process_time()
     rg = tuple(float(r) for r in rho_given)
@@ -142,11 +142,9 @@ def hinf_rho_sweep(P, nmeas: int, ncon: int, *, rho_given=RHO_GIVEN,
             except SynthesisError as exc:
                 points.append(SweepPoint(label, rho, math.nan, str(exc)))
                 continue
-            ak, bk, ck, dk = _ss.abcd(des.K)
-            if label == "rescaled":
-                ak, bk = ak * w0, bk * w0 * sy[None, :]
-                ck, dk = ck * su[:, None], (su[:, None] * dk) * sy[None, :]
-            kk = tuple(np.ascontiguousarray(m) for m in (ak, bk, ck, dk))
+            kk = _ss.abcd(des.K)
+            kk = (_unscale_controller(kk, su, sy, w0) if label == "rescaled"
+                  else tuple(np.ascontiguousarray(m) for m in kk))
             try:
                 cl = _ss.lft_lower((a0, b0, c0, d0), kk, nmeas, ncon)
             except ParameterError as exc:

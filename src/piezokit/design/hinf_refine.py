@@ -339,7 +339,7 @@ def refine_controller(P, nmeas: int, ncon: int, K, *, options: RefineOptions | N
         start's.
     """
     from piezokit.design import hinf_lmi as L
-    from piezokit.design.hinf import _prescale
+    from piezokit.design.hinf import _prescale, _scale_controller, _unscale_controller
 
     opts = options if options is not None else RefineOptions()
     if not isinstance(opts, RefineOptions):
@@ -363,8 +363,7 @@ def refine_controller(P, nmeas: int, ncon: int, K, *, options: RefineOptions | N
     w0 = L.frequency_scale(a) if dt == 0 else 1.0
     a, b = a / w0, b / w0
     # controller in the scaled coordinates: u = su ũ, ỹ = sy y, s̃ = s / w0
-    akt, bkt = ak / w0, bk / w0 / sy[None, :]
-    ckt, dkt = ck / su[:, None], dk / (su[:, None] * sy[None, :])
+    akt, bkt, ckt, dkt = _scale_controller((ak, bk, ck, dk), su, sy, w0)
     tk = _ss.balance_states(akt, bkt, ckt)
     akt, bkt, ckt = _ss.apply_state_scaling(akt, bkt, ckt, tk)
     nk = akt.shape[0]
@@ -376,8 +375,7 @@ def refine_controller(P, nmeas: int, ncon: int, K, *, options: RefineOptions | N
     x, _fx, _w, iters, stop = _descend(f, x0, opts)
     th = x.reshape(nk + ncon, nk + nmeas)
     akr, bkr, ckr, dkr = th[:nk, :nk], th[:nk, nk:], th[nk:, :nk], th[nk:, nk:]
-    kb = (np.ascontiguousarray(akr * w0), np.ascontiguousarray(bkr * w0 * sy[None, :]),
-          np.ascontiguousarray(ckr * su[:, None]), np.ascontiguousarray((su[:, None] * dkr) * sy[None, :]))
+    kb = _unscale_controller((akr, bkr, ckr, dkr), su, sy, w0)
     cl = _ss.lft_lower(plant0, kb, nmeas, ncon)
     gamma, wpk, _ = _ss.hinf_norm_checked(*cl, dt)
     if not gamma < g_start:
