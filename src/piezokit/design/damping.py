@@ -269,6 +269,22 @@ def _dc_gain(g) -> float:
     return _dc(*_ss.abcd(g), 0.0)
 
 
+def _positive_plant(G):
+    """The SISO plant ``G`` and its DC gain, which the designs need positive."""
+    g = _siso(G)
+    g0 = _dc_gain(g)
+    if not g0 > 0:
+        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    return g, g0
+
+
+def _inner_damping(inner, spec) -> float:
+    """Least damping ratio of the inner (damping) loop, sampled at ``spec``'s rate if digital."""
+    if spec.sample_time:
+        inner = discretize(inner, 1.0 / spec.sample_time, "zoh")
+    return _min_damping(np.asarray(inner.A, float), _ss.timebase(inner))
+
+
 def pi_design(G, spec: LoopSpec = LoopSpec(), *, crossover_grid=None, ratio_grid=None,
               refine: int = 60) -> DampingDesign:
     """PI C(s) = k_p + k_i/s on e of the widest measured bandwidth meeting ``spec``.
@@ -292,10 +308,7 @@ def pi_design(G, spec: LoopSpec = LoopSpec(), *, crossover_grid=None, ratio_grid
     -------
     DampingDesign
     """
-    g = _siso(G)
-    g0 = _dc_gain(g)
-    if not g0 > 0:
-        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    g, g0 = _positive_plant(G)
     wi = np.logspace(0, 5, 40) if crossover_grid is None else np.asarray(crossover_grid, float)
     rho = np.concatenate([[0.0], np.logspace(-6, -2, 9)]) if ratio_grid is None else np.asarray(ratio_grid, float)
     s = control.tf("s")
@@ -380,10 +393,7 @@ def irc_design(G, spec: LoopSpec = LoopSpec(), *, feedthrough_ratios=(1.1, 1.3, 
     DampingDesign
         ``params`` d, k, kt, kpt.
     """
-    g = _siso(G)
-    g0 = _dc_gain(g)
-    if not g0 > 0:
-        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    g, g0 = _positive_plant(G)
     ratios = np.asarray(feedthrough_ratios, float)
     if ratios.size == 0 or np.any(ratios <= 1.0):
         raise ParameterError(f"feedthrough_ratios: expected values > 1, got {tuple(ratios)}")
@@ -409,9 +419,7 @@ def irc_design(G, spec: LoopSpec = LoopSpec(), *, feedthrough_ratios=(1.1, 1.3, 
     params = dict(params)
     params.setdefault("kpt", 0.0)
     inner = irc_damping_loop(g, params["d"], params["k"])
-    if spec.sample_time:
-        inner = discretize(inner, 1.0 / spec.sample_time, "zoh")
-    zeta = _min_damping(np.asarray(inner.A, float), _ss.timebase(inner))
+    zeta = _inner_damping(inner, spec)
     return DampingDesign("irc", params, la, zeta, cands, spec)
 
 
@@ -441,10 +449,7 @@ def ppf_design(G, spec: LoopSpec = LoopSpec(), *, damping_grid=(0.1, 0.2, 0.3, 0
     DampingDesign
         ``params`` k, wf, zf, kt.
     """
-    g = _siso(G)
-    g0 = _dc_gain(g)
-    if not g0 > 0:
-        raise ParameterError(f"G: expected a positive DC gain, got {g0:g}")
+    g, g0 = _positive_plant(G)
     wr = _resonance(g)
     kap = np.linspace(0.05, 0.95, 10) if gain_grid is None else np.asarray(gain_grid, float)
     tau = np.logspace(-2.5, 0.0, 10) if tracking_grid is None else np.asarray(tracking_grid, float)
@@ -461,9 +466,7 @@ def ppf_design(G, spec: LoopSpec = LoopSpec(), *, damping_grid=(0.1, 0.2, 0.3, 0
     pk = ppf_controller(params["k"], params["wf"], params["zf"], 0.0)
     pk = _ss.make_ss(*[np.asarray(m, float) for m in (pk.A[:2, :2], pk.B[:2, 1:], pk.C[:, :2], pk.D[:, 1:])])
     inner = control.feedback(g, pk, sign=1)
-    if spec.sample_time:
-        inner = discretize(inner, 1.0 / spec.sample_time, "zoh")
-    zeta = _min_damping(np.asarray(inner.A, float), _ss.timebase(inner))
+    zeta = _inner_damping(inner, spec)
     return DampingDesign("ppf", params, la, zeta, cands, spec)
 
 
